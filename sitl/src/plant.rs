@@ -1,0 +1,256 @@
+//! The plant: rigid body + actuators + scenario, advanced by fixed-step RK4.
+//!
+//! Events (inertia switches, ground contact) happen only on step boundaries: the step counter
+//! k gives t_k = k·dt exactly, and the inertia regime is frozen within a step (control.md 8.3).
+
+use crate::disturbance::CompiledDisturbance;
+use crate::dynamics::RigidBody;
+use crate::integrator::rk4_step;
+use crate::kinematics::EulerTrig;
+use crate::rotors::{Actuator, ActuatorModel};
+use crate::scenario::Scenario;
+use crate::state::PlantState;
+use crate::vehicle::AttitudeWeights;
+use nalgebra::{Vector3, Vector4};
+
+/// What the controller applies to the plant over one step (zero-order hold).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ActuatorInput {
+    /// Total thrust u (N) and body torque τ (N·m), the inputs of eqs (2)-(3).
+    Wrench { thrust: f64, torque: Vector3<f64> },
+    /// Normalized rotor commands in [0, 1], PX4 quad-X order (rotor model only).
+    Motors(Vector4<f64>),
+}
+
+/// A plant that owns its state and clock.
+#[derive(Clone, Debug)]
+pub struct Plant {
+    body: RigidBody,
+    /// (first step index, weights) for each inertia regime, in order.
+    regimes: Vec<(u64, Vector3<f64>, AttitudeWeights)>,
+    regime: usize,
+    disturbance: CompiledDisturbance,
+    actuator: Actuator,
+    ground: bool,
+    dt: f64,
+    step: u64,
+    state: PlantState,
+}
+
+impl Plant {
+    /// A plant for `scenario` starting at `initial`, integrated with step `dt`.
+    pub fn new(scenario: &Scenario, initial: PlantState, dt: f64) -> Self {
+        let v = &scenario.vehicle;
+        let regimes = scenario
+            .inertia_regimes()
+            .into_iter()
+            .map(|(time, inertia)| {
+                // First step boundary at or after `time` (tolerant of t = k·dt rounding).
+                let k = (time / dt - 1e-9).ceil().max(0.0) as u64;
+                (k, inertia, AttitudeWeights::from_inertia(&inertia))
+            })
+            .collect();
+        let mut plant = Self {
+            body: RigidBody {
+                mass: v.mass,
+                gravity: v.gravity,
+                drag_per_mass: v.drag / v.mass,
+                wind: Vector3::from(scenario.wind),
+            },
+            regimes,
+            regime: 0,
+            disturbance: scenario.disturbance.compile(),
+            actuator: scenario.actuator,
+            ground: scenario.ground,
+            dt,
+            step: 0,
+            state: initial,
+        };
+        plant.update_regime();
+        plant
+    }
+
+    pub fn state(&self) -> &PlantState {
+        &self.state
+    }
+
+    pub fn set_state(&mut self, state: PlantState) {
+        self.state = state;
+    }
+
+    /// t_k = k·dt.
+    pub fn time(&self) -> f64 {
+        self.step as f64 * self.dt
+    }
+
+    pub fn step_index(&self) -> u64 {
+        self.step
+    }
+
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    pub fn rigid_body(&self) -> &RigidBody {
+        &self.body
+    }
+
+    pub fn actuator(&self) -> &Actuator {
+        &self.actuator
+    }
+
+    /// The attitude weights w1, w3 in force during the current step.
+    pub fn weights(&self) -> &AttitudeWeights {
+        &self.regimes[self.regime].2
+    }
+
+    /// The true inertia (Ix, Iy, Iz) in force during the current step.
+    pub fn inertia(&self) -> Vector3<f64> {
+        self.regimes[self.regime].1
+    }
+
+    /// The disturbance w2(t), rad/s².
+    #[inline]
+    pub fn disturbance(&self, t: f64) -> Vector3<f64> {
+        self.disturbance.at(t)
+    }
+
+    /// The right-hand side dx/dt at time `t` with the current step's regime.
+    #[inline]
+    pub fn rhs(&self, t: f64, x: &PlantState, input: &ActuatorInput) -> PlantState {
+        self.rhs_with_trig(t, x, &EulerTrig::new(&x.euler), input)
+    }
+
+    /// [`Self::rhs`] for a caller that already has the trigonometry of `x.euler` (the
+    /// in-process harness shares it with the controller: one `sin_cos` per angle per stage).
+    #[inline]
+    pub fn rhs_with_trig(&self, t: f64, x: &PlantState, trig: &EulerTrig, input: &ActuatorInput) -> PlantState {
+        let w2 = self.disturbance.at(t);
+        match (self.actuator.model, input) {
+            (ActuatorModel::Ideal, ActuatorInput::Wrench { thrust, torque }) => {
+                self.body.derivative(x, trig, self.weights(), &w2, *thrust, torque)
+            }
+            (ActuatorModel::Rotors, ActuatorInput::Motors(cmd)) => {
+                let rotors = &self.actuator.rotors;
+                let (u, tau) = rotors.wrench(&x.rotor_thrust);
+                let mut d = self.body.derivative(x, trig, self.weights(), &w2, u, &tau);
+                d.rotor_thrust = rotors.thrust_rate(&rotors.thrust_setpoint(cmd), &x.rotor_thrust);
+                d
+            }
+            // A wrench request on a rotor plant: no motors respond (a configuration error that
+            // the callers reject up front); the rotors spin down.
+            (ActuatorModel::Rotors, ActuatorInput::Wrench { .. }) => {
+                self.rhs_with_trig(t, x, trig, &ActuatorInput::Motors(Vector4::zeros()))
+            }
+            // Motor commands on an ideal plant: apply the wrench the rotor geometry would give.
+            (ActuatorModel::Ideal, ActuatorInput::Motors(cmd)) => {
+                let rotors = &self.actuator.rotors;
+                let (u, tau) = rotors.wrench(&rotors.thrust_setpoint(cmd));
+                self.body.derivative(x, trig, self.weights(), &w2, u, &tau)
+            }
+        }
+    }
+
+    /// Advances one step with `input` held constant.
+    pub fn step(&mut self, input: &ActuatorInput) {
+        let t = self.time();
+        let next = rk4_step(&self.state, t, self.dt, |t, x| self.rhs(t, x, input));
+        self.commit(next);
+    }
+
+    /// Accepts `next` as the state at t_{k+1} (for callers that integrate a joint
+    /// plant + controller state themselves), then applies step-boundary events.
+    pub fn commit(&mut self, next: PlantState) {
+        self.state = next;
+        self.step += 1;
+        self.update_regime();
+        if self.ground {
+            self.apply_ground_contact();
+        }
+    }
+
+    fn update_regime(&mut self) {
+        while self.regime + 1 < self.regimes.len() && self.regimes[self.regime + 1].0 <= self.step {
+            self.regime += 1;
+        }
+    }
+
+    /// A flat ground at z = 0: the vehicle cannot sink below it and rests level on it.
+    fn apply_ground_contact(&mut self) {
+        let s = &mut self.state;
+        if s.position.z <= 0.0 && s.velocity.z <= 0.0 {
+            s.position.z = 0.0;
+            s.velocity = Vector3::zeros();
+            s.rates = Vector3::zeros();
+            s.euler.x = 0.0;
+            s.euler.y = 0.0;
+        }
+    }
+
+    /// True while resting on the ground.
+    pub fn on_ground(&self) -> bool {
+        self.ground && self.state.position.z <= 0.0 && self.state.velocity.z <= 0.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn inertia_switch_lands_on_the_step_boundary_at_four_seconds() {
+        let s = Scenario::default();
+        let mut p = Plant::new(&s, PlantState::default(), 1e-5);
+        let hover = ActuatorInput::Wrench { thrust: 0.0, torque: Vector3::zeros() };
+        let mut switched_at = None;
+        for _ in 0..400_100 {
+            let before = p.inertia();
+            p.step(&hover);
+            if p.inertia() != before {
+                switched_at = Some(p.step_index());
+            }
+        }
+        assert_eq!(switched_at, Some(400_000));
+        assert_relative_eq!(p.weights().w3, Vector3::new(6.25, 6.25, 3.125) / 1.5, epsilon = 1e-12);
+    }
+
+    #[test]
+    fn torque_step_produces_w3_times_tau_jump_in_rate_acceleration_at_the_switch() {
+        // The w3 jump: the same torque gives 2/3 of the angular acceleration after the switch.
+        let s = Scenario { disturbance: crate::disturbance::Disturbance { scale: 0.0, ..Default::default() }, ..Default::default() };
+        let mut p = Plant::new(&s, PlantState::default(), 1e-3);
+        let tau = ActuatorInput::Wrench { thrust: 0.0, torque: Vector3::new(0.0, 0.0, 0.01) };
+        let before = p.rhs(0.0, p.state(), &tau).rates.z;
+        for _ in 0..4000 {
+            p.step(&ActuatorInput::Wrench { thrust: 0.0, torque: Vector3::zeros() });
+        }
+        let after = p.rhs(4.0, &PlantState::default(), &tau).rates.z;
+        assert_relative_eq!(before, 0.01 / 0.32, epsilon = 1e-12);
+        assert_relative_eq!(after / before, 2.0 / 3.0, epsilon = 1e-12);
+    }
+
+    #[test]
+    fn rotor_plant_hovers_at_half_throttle_after_the_motor_lag() {
+        let mut s = Scenario { disturbance: crate::disturbance::Disturbance { scale: 0.0, ..Default::default() }, ..Default::default() };
+        s.actuator.model = ActuatorModel::Rotors;
+        let hover = 2.4 * 9.8 / (4.0 * s.actuator.rotors.max_thrust);
+        let x0 = PlantState { position: Vector3::new(0.0, 0.0, 10.0), rotor_thrust: Vector4::repeat(2.4 * 9.8 / 4.0), ..Default::default() };
+        let mut p = Plant::new(&s, x0, 1e-3);
+        for _ in 0..2000 {
+            p.step(&ActuatorInput::Motors(Vector4::repeat(hover)));
+        }
+        assert_relative_eq!(p.state().position, Vector3::new(0.0, 0.0, 10.0), epsilon = 1e-9);
+    }
+
+    #[test]
+    fn ground_holds_a_vehicle_without_thrust() {
+        let s = Scenario { ground: true, ..Default::default() };
+        let mut p = Plant::new(&s, PlantState::default(), 1e-3);
+        for _ in 0..100 {
+            p.step(&ActuatorInput::Wrench { thrust: 0.0, torque: Vector3::zeros() });
+        }
+        assert_eq!(p.state().position.z, 0.0);
+        assert!(p.on_ground());
+    }
+}

@@ -1,0 +1,149 @@
+//! The full cascade: position PD → thrust and attitude → body-rate command → rate law.
+
+use super::attitude::{filter_sample, rate_command};
+use super::config::ControlConfig;
+use super::frames::Attitude;
+use super::position::virtual_control;
+use super::rate::{RateController, RateInput, RateLaw, RateState};
+use super::thrust::{thrust_and_attitude, DragVelocity};
+use super::trajectory::Reference;
+use super::V3;
+
+/// The full state measurement the paper's controllers assume (paper frame: NWU / FLU).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Measurement {
+    /// η1, m.
+    pub position: V3,
+    /// η̇1, m/s.
+    pub velocity: V3,
+    /// η2 = (φ, θ, ψ), rad.
+    pub euler: V3,
+    /// ν2 = (p, q, r), rad/s.
+    pub rates: V3,
+}
+
+/// The controller's dynamic state.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct CascadeState {
+    pub rate: RateState,
+    /// ξ of the attitude dirty derivative (φ, θ; z unused).
+    pub attitude_filter: V3,
+}
+
+impl CascadeState {
+    #[inline]
+    pub fn axpy(&self, h: f64, d: &Self) -> Self {
+        Self { rate: self.rate.axpy(h, &d.rate), attitude_filter: self.attitude_filter + d.attitude_filter * h }
+    }
+}
+
+/// Everything the cascade computed at one evaluation (for logging and the plant).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct CascadeOutput {
+    /// U of eq (7), m/s².
+    pub virtual_control: V3,
+    /// u, N.
+    pub thrust: f64,
+    /// η2d = (φd, θd, ψd), rad.
+    pub attitude_command: V3,
+    /// ν2d, rad/s.
+    pub rate_command: V3,
+    /// τ, N·m.
+    pub torque: V3,
+}
+
+/// The outer loop's result before the rate law runs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Outer {
+    virtual_control: V3,
+    thrust: f64,
+    attitude_command: V3,
+    yaw_rate: f64,
+}
+
+/// The cascade with its configuration and selected rate law.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Cascade {
+    pub config: ControlConfig,
+    pub rate: RateController,
+}
+
+impl Cascade {
+    pub fn new(config: ControlConfig) -> Self {
+        let rate = config.rate_controller();
+        Self { config, rate }
+    }
+
+    #[inline]
+    fn outer(&self, reference: &Reference, m: &Measurement, att: &Attitude) -> Outer {
+        let c = &self.config;
+        let u = virtual_control(&c.position, reference, &m.position, &m.velocity);
+        let drag_v = match c.drag_velocity {
+            DragVelocity::Actual => m.velocity,
+            DragVelocity::Desired => reference.velocity,
+        };
+        let ta = thrust_and_attitude(&c.model, c.thrust, &u, &drag_v, reference.yaw, att, c.min_thrust);
+        Outer {
+            virtual_control: u,
+            thrust: ta.thrust,
+            attitude_command: V3::new(ta.roll, ta.pitch, reference.yaw),
+            yaw_rate: reference.yaw_rate,
+        }
+    }
+
+    /// The state at t = 0: filter at η2d(0), rate law initialized from ν2(0) and ν2d(0).
+    pub fn initial_state(&self, reference: &Reference, m: &Measurement) -> CascadeState {
+        let att = Attitude::new(&m.euler);
+        let o = self.outer(reference, m, &att);
+        let xi = V3::new(o.attitude_command.x, o.attitude_command.y, 0.0);
+        let cmd = rate_command(&self.config.attitude, &o.attitude_command, o.yaw_rate, &m.euler, &att, &xi);
+        let input = RateInput { rates: m.rates, command: cmd.rates };
+        CascadeState { rate: self.rate.initial_state(&input), attitude_filter: xi }
+    }
+
+    /// Continuous time: the outputs and dx/dt of the controller state.
+    #[inline]
+    pub fn evaluate(&self, reference: &Reference, m: &Measurement, s: &CascadeState) -> (CascadeOutput, CascadeState) {
+        self.evaluate_with_attitude(reference, m, &Attitude::new(&m.euler), s)
+    }
+
+    /// [`Self::evaluate`] with the trigonometry of `m.euler` supplied by the caller.
+    #[inline]
+    pub fn evaluate_with_attitude(&self, reference: &Reference, m: &Measurement, att: &Attitude, s: &CascadeState) -> (CascadeOutput, CascadeState) {
+        let att = *att;
+        let o = self.outer(reference, m, &att);
+        let cmd = rate_command(&self.config.attitude, &o.attitude_command, o.yaw_rate, &m.euler, &att, &s.attitude_filter);
+        let input = RateInput { rates: m.rates, command: cmd.rates };
+        let (torque, d_rate) = self.rate.evaluate(&s.rate, &input);
+        let out = CascadeOutput {
+            virtual_control: o.virtual_control,
+            thrust: o.thrust,
+            attitude_command: o.attitude_command,
+            rate_command: cmd.rates,
+            torque,
+        };
+        (out, CascadeState { rate: d_rate, attitude_filter: cmd.filter_rate })
+    }
+
+    /// Sampled data: the outputs for this sample, holding for `ts`; advances the state.
+    pub fn sample(&self, reference: &Reference, m: &Measurement, s: &mut CascadeState, ts: f64) -> CascadeOutput {
+        let att = Attitude::new(&m.euler);
+        let o = self.outer(reference, m, &att);
+        let cmd = rate_command(&self.config.attitude, &o.attitude_command, o.yaw_rate, &m.euler, &att, &s.attitude_filter);
+        let input = RateInput { rates: m.rates, command: cmd.rates };
+        let torque = self.rate.sample(&mut s.rate, &input, ts);
+        s.attitude_filter = filter_sample(&self.config.attitude, &o.attitude_command, &s.attitude_filter, ts);
+        CascadeOutput {
+            virtual_control: o.virtual_control,
+            thrust: o.thrust,
+            attitude_command: o.attitude_command,
+            rate_command: cmd.rates,
+            torque,
+        }
+    }
+
+    /// The rate law's effective estimates at this state (for logs and plots).
+    pub fn estimates(&self, s: &CascadeState, rates: &V3, command: &V3) -> super::rate::Estimates {
+        self.rate.estimates(&s.rate, &RateInput { rates: *rates, command: *command })
+    }
+}

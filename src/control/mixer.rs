@@ -1,0 +1,97 @@
+//! Wrench (u, τ) → normalized quad-X rotor commands, PX4 order (1 front-right, 2 rear-left,
+//! 3 front-left, 4 rear-right), body Forward-Left-Up.
+//!
+//! Inverse of the allocation (u, τx, τy, τz) = B T with B rows (1), (y_i d), (−x_i d), (s_i κ).
+//! Saturation: roll/pitch are kept first (collective thrust shifted, then roll/pitch scaled if
+//! they alone exceed the range), yaw gets what headroom remains, as PX4's mixer prioritizes.
+
+use super::V3;
+use nalgebra::Vector4;
+
+/// The autopilot's model of the airframe.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Mixer {
+    pub arm_length: f64,
+    /// T_max per rotor, N (normalized command 1, linear thrust curve).
+    pub max_thrust: f64,
+    /// κ, m.
+    pub yaw_moment_ratio: f64,
+}
+
+impl Default for Mixer {
+    fn default() -> Self {
+        Self { arm_length: 0.25, max_thrust: 11.76, yaw_moment_ratio: 0.016 }
+    }
+}
+
+/// (sign x, sign y) and yaw reaction sign of each rotor.
+const ROTORS: [(f64, f64, f64); 4] = [(1.0, -1.0, -1.0), (-1.0, 1.0, -1.0), (1.0, 1.0, 1.0), (-1.0, -1.0, 1.0)];
+
+impl Mixer {
+    /// Rotor commands in [0, 1].
+    pub fn mix(&self, thrust: f64, torque: &V3) -> Vector4<f64> {
+        let d = self.arm_length * std::f64::consts::FRAC_1_SQRT_2;
+        let t_max = self.max_thrust;
+        let collective = (thrust / 4.0).clamp(0.0, t_max);
+        // Roll/pitch share of each rotor: T_i = τx y_i/(4d) − τy x_i/(4d).
+        let mut rp: [f64; 4] = ROTORS.map(|(sx, sy, _)| (torque.x * sy - torque.y * sx) / (4.0 * d));
+        let yaw: [f64; 4] = ROTORS.map(|(_, _, s)| torque.z * s / (4.0 * self.yaw_moment_ratio));
+        let (lo, hi) = rp.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| (l.min(v), h.max(v)));
+        let span = hi - lo;
+        if span > t_max {
+            let k = t_max / span;
+            rp.iter_mut().for_each(|v| *v *= k);
+        }
+        let (lo, hi) = (lo.min(0.0) * (t_max / span).min(1.0), hi.max(0.0) * (t_max / span).min(1.0));
+        // Shift the collective so that roll/pitch fit.
+        let base = collective.clamp(-lo, t_max - hi);
+        // Scale yaw to the headroom left on every rotor.
+        let mut yaw_scale: f64 = 1.0;
+        for i in 0..4 {
+            let t = base + rp[i];
+            if yaw[i] > 0.0 {
+                yaw_scale = yaw_scale.min((t_max - t).max(0.0) / yaw[i]);
+            } else if yaw[i] < 0.0 {
+                yaw_scale = yaw_scale.min(t.max(0.0) / -yaw[i]);
+            }
+        }
+        Vector4::from_fn(|i, _| ((base + rp[i] + yaw[i] * yaw_scale) / t_max).clamp(0.0, 1.0))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn wrench(m: &Mixer, c: &Vector4<f64>) -> (f64, V3) {
+        let d = m.arm_length * std::f64::consts::FRAC_1_SQRT_2;
+        let t = c * m.max_thrust;
+        let u = t.sum();
+        let tau = V3::new(
+            (0..4).map(|i| ROTORS[i].1 * d * t[i]).sum(),
+            (0..4).map(|i| -ROTORS[i].0 * d * t[i]).sum(),
+            (0..4).map(|i| ROTORS[i].2 * m.yaw_moment_ratio * t[i]).sum(),
+        );
+        (u, tau)
+    }
+
+    #[test]
+    fn unsaturated_mix_is_exact() {
+        let m = Mixer::default();
+        let tau = V3::new(0.3, -0.5, 0.05);
+        let c = m.mix(25.0, &tau);
+        let (u, t) = wrench(&m, &c);
+        assert!((u - 25.0).abs() < 1e-9 && (t - tau).norm() < 1e-9, "{u} {t}");
+    }
+
+    #[test]
+    fn saturation_keeps_roll_pitch_and_gives_up_yaw() {
+        let m = Mixer::default();
+        let tau = V3::new(1.0, 0.0, 0.5);
+        let c = m.mix(44.0, &tau);
+        assert!(c.iter().all(|&x| (0.0..=1.0).contains(&x)));
+        let (_, t) = wrench(&m, &c);
+        assert!((t.x - 1.0).abs() < 1e-9, "roll kept: {t}");
+        assert!(t.z < 0.5);
+    }
+}

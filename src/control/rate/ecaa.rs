@@ -1,0 +1,128 @@
+//! Extended classical adaptive approach, Theorem 3.1 (eqs 23, 26, 27), per axis.
+//!
+//! ```text
+//! e = ν − ν2d,  ν̃ = ν − ν̂,  χ = sgn(ν̃),  f = (qr, pr, pq)
+//! s  = K1 e + K2 χ + ŵ1 f + ŵ2
+//! τ  = −ŵ3 s                                   (26)
+//! ν̂̇  = −K1 (ν̂ − ν2d)                           (23)
+//! ŵ1̇ = Γ1 f ν̃,  ŵ2̇ = Γ2 ν̃,  ŵ3̇ = Γ3 ν̃ s         (27)
+//! ```
+//! ŵ3 estimates the inertia w3⁻¹ = I_M; the third line of (27) is read with diagonal matrices
+//! (control.md 1.8, 3.3).
+
+use super::{gyroscopic, Chi, Estimates, RateInput, RateLaw, RateState, V3};
+
+/// ECAA gains and options.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ecaa {
+    pub k1: V3,
+    pub k2: V3,
+    /// Γ1, Γ2, Γ3 (paper eq 45 prints them as Λ: control.md 5).
+    pub gamma1: V3,
+    pub gamma2: V3,
+    pub gamma3: V3,
+    /// ŵ3(0), kg·m² (Table 1 inertia).
+    pub inertia_guess: V3,
+    pub chi: Chi,
+    /// Optional projection: hold ŵ3 when it is at or below this value and would decrease.
+    pub w3_floor: Option<f64>,
+}
+
+impl Default for Ecaa {
+    /// Scenario 1, eq (45) under the sentence attribution.
+    fn default() -> Self {
+        Self {
+            k1: V3::new(900.0, 1200.0, 1500.0),
+            k2: V3::new(0.1333, 0.4, 0.02) * 1e-3,
+            gamma1: V3::repeat(100.0),
+            gamma2: V3::repeat(10.0),
+            gamma3: V3::repeat(100.0),
+            inertia_guess: V3::new(0.16, 0.16, 0.32),
+            chi: Chi::Sign,
+            w3_floor: None,
+        }
+    }
+}
+
+impl Ecaa {
+    /// τ, s and ν̃ at `state`.
+    #[inline]
+    fn control(&self, state: &RateState, input: &RateInput) -> (V3, V3, V3, V3) {
+        let e = input.rates - input.command;
+        let nu_tilde = input.rates - state.nu_hat;
+        let chi = self.chi.apply(&nu_tilde);
+        let f = gyroscopic(&input.rates);
+        let s = self.k1.component_mul(&e) + self.k2.component_mul(&chi) + state.w1.component_mul(&f) + state.w2;
+        let tau = -state.w3.component_mul(&s);
+        (tau, s, nu_tilde, f)
+    }
+
+    #[inline]
+    fn derivative(&self, state: &RateState, input: &RateInput, s: &V3, nu_tilde: &V3, f: &V3) -> RateState {
+        let mut dw3 = self.gamma3.component_mul(&nu_tilde.component_mul(s));
+        if let Some(floor) = self.w3_floor {
+            for i in 0..3 {
+                if state.w3[i] <= floor && dw3[i] < 0.0 {
+                    dw3[i] = 0.0;
+                }
+            }
+        }
+        RateState {
+            nu_hat: -self.k1.component_mul(&(state.nu_hat - input.command)),
+            w1: self.gamma1.component_mul(&f.component_mul(nu_tilde)),
+            w2: self.gamma2.component_mul(nu_tilde),
+            w3: dw3,
+            ..Default::default()
+        }
+    }
+}
+
+impl RateLaw for Ecaa {
+    fn initial_state(&self, input: &RateInput) -> RateState {
+        RateState { nu_hat: input.rates, w3: self.inertia_guess, ..Default::default() }
+    }
+
+    #[inline]
+    fn evaluate(&self, state: &RateState, input: &RateInput) -> (V3, RateState) {
+        let (tau, s, nu_tilde, f) = self.control(state, input);
+        (tau, self.derivative(state, input, &s, &nu_tilde, &f))
+    }
+
+    fn sample(&self, state: &mut RateState, input: &RateInput, ts: f64) -> V3 {
+        let (tau, s, nu_tilde, f) = self.control(state, input);
+        let d = self.derivative(state, input, &s, &nu_tilde, &f);
+        let nu_hat = super::reference_model_sample(&self.k1, &state.nu_hat, &input.command, ts);
+        *state = state.axpy(ts, &d);
+        state.nu_hat = nu_hat;
+        tau
+    }
+
+    fn estimates(&self, state: &RateState, _input: &RateInput) -> Estimates {
+        Estimates { w1: state.w1, w2: state.w2, w3: state.w3 }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn torque_is_minus_w3_times_s_per_axis() {
+        let law = Ecaa::default();
+        let st = RateState { nu_hat: V3::new(0.1, -0.9, 0.0), w1: V3::new(-0.5, 0.2, 0.1), w2: V3::new(0.01, 0.02, 0.03), w3: V3::new(0.15, 0.2, 0.3), ..Default::default() };
+        let inp = RateInput { rates: V3::new(0.12, -1.0, 0.003), command: V3::new(0.0, -0.5, 0.01) };
+        let (tau, d) = law.evaluate(&st, &inp);
+        // Independent per-axis calculation.
+        let f = [inp.rates.y * inp.rates.z, inp.rates.x * inp.rates.z, inp.rates.x * inp.rates.y];
+        for i in 0..3 {
+            let e = inp.rates[i] - inp.command[i];
+            let nt = inp.rates[i] - st.nu_hat[i];
+            let s = law.k1[i] * e + law.k2[i] * nt.signum() + st.w1[i] * f[i] + st.w2[i];
+            assert!((tau[i] + st.w3[i] * s).abs() < 1e-12);
+            assert!((d.w3[i] - law.gamma3[i] * nt * s).abs() < 1e-9);
+            assert!((d.w1[i] - law.gamma1[i] * f[i] * nt).abs() < 1e-12);
+            assert!((d.w2[i] - law.gamma2[i] * nt).abs() < 1e-12);
+            assert!((d.nu_hat[i] + law.k1[i] * (st.nu_hat[i] - inp.command[i])).abs() < 1e-9);
+        }
+    }
+}

@@ -1,0 +1,234 @@
+//! The attitude-rate loop: ν2d → τ, behind one trait.
+//!
+//! Every law is written twice from the same formulas: [`RateLaw::evaluate`] gives τ and the
+//! time derivative of the law's state for a continuous-time simulation (RK4 on the joint
+//! plant + controller state), and [`RateLaw::sample`] advances the state by one sample of a
+//! sampled-data controller (exact reference-model discretization, forward-Euler adaptation,
+//! control.md 8.2).
+
+pub mod asmc;
+pub mod ecaa;
+pub mod new_scheme;
+pub mod pid;
+
+use super::V3;
+pub use asmc::{Asmc, AsmcLaw};
+pub use ecaa::Ecaa;
+pub use new_scheme::{Drho3, NewScheme};
+pub use pid::Pid;
+
+/// What the rate loop sees each evaluation.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RateInput {
+    /// ν2 = (p, q, r), measured, rad/s.
+    pub rates: V3,
+    /// ν2d, rad/s.
+    pub command: V3,
+}
+
+/// The internal state of any rate law. Each law uses the fields it needs; the rest stay zero.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RateState {
+    /// ν̂2, the reference model of eq (23) (ECAA and the new scheme).
+    pub nu_hat: V3,
+    /// ŵ1 (ECAA: estimate of w1; new scheme: integrator part of θ̂1 = ŵ1 − ρ1).
+    pub w1: V3,
+    /// ŵ2 (estimate of l; new scheme: integrator part of θ̂2 = ŵ2 − ρ2).
+    pub w2: V3,
+    /// ŵ3 (estimate of w3⁻¹ = I_M; new scheme: integrator part of θ̂3 = ŵ3 − ρ3).
+    pub w3: V3,
+    /// K̂, the ASMC switching gain, rad/s².
+    pub gain: V3,
+    /// ∫e dt of the PID baseline.
+    pub integral: V3,
+    /// Low-pass state of the PID derivative.
+    pub filter: V3,
+}
+
+impl RateState {
+    /// self + h·d, for integrators.
+    #[inline]
+    pub fn axpy(&self, h: f64, d: &Self) -> Self {
+        Self {
+            nu_hat: self.nu_hat + d.nu_hat * h,
+            w1: self.w1 + d.w1 * h,
+            w2: self.w2 + d.w2 * h,
+            w3: self.w3 + d.w3 * h,
+            gain: self.gain + d.gain * h,
+            integral: self.integral + d.integral * h,
+            filter: self.filter + d.filter * h,
+        }
+    }
+
+    pub fn is_finite(&self) -> bool {
+        [self.nu_hat, self.w1, self.w2, self.w3, self.gain, self.integral, self.filter]
+            .iter()
+            .all(|v| v.iter().all(|x| x.is_finite()))
+    }
+}
+
+/// The effective parameter estimates of a law, for logging and plots (Figures 9-11).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Estimates {
+    /// θ̂1 → w1.
+    pub w1: V3,
+    /// θ̂2 → l (in practice it follows w2(t)).
+    pub w2: V3,
+    /// θ̂3 → w3⁻¹ = I_M.
+    pub w3: V3,
+}
+
+/// The robust term χ(ν̃2): sgn with sgn(0) = 0, or a saturation sat(ν̃/ε) (control.md 8.3).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum Chi {
+    #[default]
+    Sign,
+    /// Boundary layer ε, rad/s.
+    Sat(f64),
+}
+
+impl Chi {
+    #[inline]
+    pub fn apply(&self, v: &V3) -> V3 {
+        match *self {
+            Chi::Sign => v.map(signum0),
+            Chi::Sat(eps) => v.map(|x| (x / eps).clamp(-1.0, 1.0)),
+        }
+    }
+}
+
+/// f(ν2) = (qr, pr, pq) of eq (4).
+#[inline]
+pub fn gyroscopic(rates: &V3) -> V3 {
+    V3::new(rates.y * rates.z, rates.x * rates.z, rates.x * rates.y)
+}
+
+/// sgn with sgn(0) = 0.
+#[inline]
+pub fn signum0(x: f64) -> f64 {
+    if x > 0.0 {
+        1.0
+    } else if x < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}
+
+/// A rate-control law.
+pub trait RateLaw {
+    /// The state at t = 0 for the first input (reference model at ν2(0), estimates at their
+    /// initial guesses).
+    fn initial_state(&self, input: &RateInput) -> RateState;
+
+    /// τ and dx/dt of the law's state at `state` (continuous time).
+    fn evaluate(&self, state: &RateState, input: &RateInput) -> (V3, RateState);
+
+    /// τ for this sample; advances `state` by one sample period `ts`.
+    fn sample(&self, state: &mut RateState, input: &RateInput, ts: f64) -> V3;
+
+    /// Effective estimates (zero for laws without adaptation).
+    fn estimates(&self, state: &RateState, input: &RateInput) -> Estimates;
+}
+
+/// Exact discretization of ν̂̇ = −K1 (ν̂ − ν2d) with ν2d held: ν̂[k+1] = ν2d + e^{−K1 Ts}(ν̂[k] − ν2d).
+#[inline]
+pub(crate) fn reference_model_sample(k1: &V3, nu_hat: &V3, command: &V3, ts: f64) -> V3 {
+    command + (nu_hat - command).component_mul(&k1.map(|k| (-k * ts).exp()))
+}
+
+/// Which law runs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum RateKind {
+    /// Plain PID, the conventional baseline.
+    Pid,
+    /// Extended classical adaptive approach, Theorem 3.1.
+    #[default]
+    Ecaa,
+    /// The paper's new scheme, Theorem 3.2.
+    NewScheme,
+    /// Adaptive sliding-mode baseline (control.md 6).
+    Asmc,
+}
+
+impl RateKind {
+    pub const ALL: [RateKind; 4] = [RateKind::Ecaa, RateKind::NewScheme, RateKind::Asmc, RateKind::Pid];
+
+    /// Short name used on the command line, in files and in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            RateKind::Pid => "pid",
+            RateKind::Ecaa => "ecaa",
+            RateKind::NewScheme => "new",
+            RateKind::Asmc => "asmc",
+        }
+    }
+
+    pub fn from_name(s: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|k| k.name() == s)
+    }
+
+    /// Index used by the `RATE_CTRL` parameter.
+    pub fn index(self) -> i32 {
+        match self {
+            RateKind::Pid => 0,
+            RateKind::Ecaa => 1,
+            RateKind::NewScheme => 2,
+            RateKind::Asmc => 3,
+        }
+    }
+
+    pub fn from_index(i: i32) -> Option<Self> {
+        Self::ALL.into_iter().find(|k| k.index() == i)
+    }
+}
+
+/// One rate law selected at run time.
+#[derive(Clone, Debug, PartialEq)]
+pub enum RateController {
+    Pid(Pid),
+    Ecaa(Ecaa),
+    NewScheme(NewScheme),
+    Asmc(Asmc),
+}
+
+impl RateController {
+    pub fn kind(&self) -> RateKind {
+        match self {
+            RateController::Pid(_) => RateKind::Pid,
+            RateController::Ecaa(_) => RateKind::Ecaa,
+            RateController::NewScheme(_) => RateKind::NewScheme,
+            RateController::Asmc(_) => RateKind::Asmc,
+        }
+    }
+}
+
+macro_rules! dispatch {
+    ($self:ident, $law:ident => $body:expr) => {
+        match $self {
+            RateController::Pid($law) => $body,
+            RateController::Ecaa($law) => $body,
+            RateController::NewScheme($law) => $body,
+            RateController::Asmc($law) => $body,
+        }
+    };
+}
+
+impl RateLaw for RateController {
+    #[inline]
+    fn initial_state(&self, input: &RateInput) -> RateState {
+        dispatch!(self, l => l.initial_state(input))
+    }
+    #[inline]
+    fn evaluate(&self, state: &RateState, input: &RateInput) -> (V3, RateState) {
+        dispatch!(self, l => l.evaluate(state, input))
+    }
+    #[inline]
+    fn sample(&self, state: &mut RateState, input: &RateInput, ts: f64) -> V3 {
+        dispatch!(self, l => l.sample(state, input, ts))
+    }
+    #[inline]
+    fn estimates(&self, state: &RateState, input: &RateInput) -> Estimates {
+        dispatch!(self, l => l.estimates(state, input))
+    }
+}

@@ -1,0 +1,291 @@
+//! Tables in the layout of the paper's Tables 2-5, claim checks, and `summary.json`.
+//!
+//! `summary.json` layout (schema 1):
+//! ```text
+//! { "schema": 1,
+//!   "settings": { "dt", "ts", "substeps", "duration", "fitness_window": [t0, t1], "trajectory" },
+//!   "runs": [ { "label", "scenario" (1|2), "initial_condition" (1..3), "controller"
+//!               ("ecaa"|"new"|"new-exact"|"asmc"|"pid"), "mode" ("continuous"|"sampled"),
+//!               "period" (s), "steps", "wall_time_s", "steps_per_second",
+//!               "diverged": null | { "time", "controller", "message" },
+//!               "fitness": { "p", "q", "r", "average" },            (eq 47, mean of the state)
+//!               "fitness_desired_mean": { ... },                   (usual NRMSE)
+//!               "effort_0_T": { "integral_abs", "integral_sq", "sum_sq", "sum_abs", "l2",
+//!                               "total_variation" },  each { "p", "q", "r", "total" }
+//!               "effort_window": { same, on the fitness window } } ],
+//!   "claims": [ { "claim", "mode", "paper", "ours", "reproduced" } ] }
+//! ```
+
+use super::closed_loop::RunResult;
+use super::metrics::{AxisTotals, Fitness};
+use super::paper_tables::{lookup, Row4, TABLE2_FITNESS_S1, TABLE3_EFFORT_S1, TABLE4_FITNESS_S2, TABLE5_EFFORT_S2};
+use serde::Serialize;
+use std::fmt::Write;
+
+/// One run with its place in the study.
+#[derive(Clone, Debug)]
+pub struct StudyRun {
+    pub scenario: u8,
+    /// 1..=3.
+    pub initial_condition: usize,
+    pub controller: &'static str,
+    pub mode: &'static str,
+    pub period: f64,
+    pub result: RunResult,
+}
+
+#[derive(Serialize)]
+struct RunJson<'a> {
+    label: &'a str,
+    scenario: u8,
+    initial_condition: usize,
+    controller: &'a str,
+    mode: &'a str,
+    period: f64,
+    steps: u64,
+    wall_time_s: f64,
+    steps_per_second: f64,
+    diverged: Option<&'a super::closed_loop::Divergence>,
+    fitness: Fitness,
+    fitness_desired_mean: Fitness,
+    effort_0_t: super::metrics::Effort,
+    effort_window: super::metrics::Effort,
+}
+
+/// A claim of the paper checked against our runs.
+#[derive(Clone, Debug, Serialize)]
+pub struct Claim {
+    pub claim: String,
+    pub mode: String,
+    pub paper: String,
+    pub ours: String,
+    pub reproduced: bool,
+}
+
+/// Settings recorded in `summary.json`.
+#[derive(Clone, Debug, Serialize)]
+pub struct Settings {
+    pub dt: f64,
+    pub ts: f64,
+    pub substeps: u32,
+    pub duration: f64,
+    pub fitness_window: [f64; 2],
+    pub trajectory: String,
+}
+
+fn find<'a>(runs: &'a [StudyRun], scenario: u8, ic: usize, controller: &str, mode: &str) -> Option<&'a StudyRun> {
+    runs.iter().find(|r| r.scenario == scenario && r.initial_condition == ic && r.controller == controller && r.mode == mode)
+}
+
+fn fitness_row(f: &Fitness, row: usize) -> f64 {
+    [f.p, f.q, f.r, f.average][row]
+}
+
+fn effort_row(e: &AxisTotals, row: usize) -> f64 {
+    [e.p, e.q, e.r, e.total][row]
+}
+
+fn fmt_value(v: Option<f64>) -> String {
+    match v {
+        None => "—".into(),
+        Some(x) if !x.is_finite() => "diverged".into(),
+        Some(x) if x.abs() >= 1e4 || (x != 0.0 && x.abs() < 1e-2) => format!("{x:.4e}"),
+        Some(x) => format!("{x:.4}"),
+    }
+}
+
+/// Markdown table: rows p, q, r, last; for each controller "ours" then "paper" when printed.
+fn table(
+    title: &str,
+    runs: &[StudyRun],
+    scenario: u8,
+    mode: &str,
+    controllers: &[&str],
+    paper: &[(&str, Row4)],
+    last_row: &str,
+    value: impl Fn(&RunResult, usize) -> f64,
+) -> String {
+    let mut s = format!("### {title}\n\n| variable |");
+    for c in controllers {
+        let _ = write!(s, " {c} (ours) |");
+        if paper.iter().any(|(p, _)| p == c) {
+            let _ = write!(s, " {c} (paper) |");
+        }
+    }
+    s.push_str("\n|---|");
+    for c in controllers {
+        s.push_str("---:|");
+        if paper.iter().any(|(p, _)| p == c) {
+            s.push_str("---:|");
+        }
+    }
+    s.push('\n');
+    for (row, name) in ["p", "q", "r", last_row].iter().enumerate() {
+        let _ = write!(s, "| {name} |");
+        for c in controllers {
+            let ours = find(runs, scenario, 1, c, mode).map(|r| {
+                if r.result.divergence.is_some() {
+                    f64::NAN
+                } else {
+                    value(&r.result, row)
+                }
+            });
+            let _ = write!(s, " {} |", fmt_value(ours));
+            if paper.iter().any(|(p, _)| p == c) {
+                let _ = write!(s, " {} |", fmt_value(lookup(paper, c, row)));
+            }
+        }
+        s.push('\n');
+    }
+    s.push('\n');
+    s
+}
+
+/// The four tables of the paper for one mode, with our extra controllers appended.
+pub fn paper_tables(runs: &[StudyRun], mode: &str, mode_text: &str) -> String {
+    let s1 = ["asmc", "ecaa", "new", "new-exact", "pid"];
+    let s2 = ["ecaa", "new", "new-exact", "asmc", "pid"];
+    let fit = |r: &RunResult, row| fitness_row(&r.fitness, row);
+    let eff = |r: &RunResult, row| effort_row(&r.effort_full.integral_sq, row);
+    let mut out = String::new();
+    out += &table(&format!("Table 2: fitness (%) of the rotational states, scenario 1, IC1, {mode_text}"), runs, 1, mode, &s1, &TABLE2_FITNESS_S1, "average", fit);
+    out += &table(&format!("Table 3: torque effort ∫τ² dt over [0, 7] s, scenario 1, IC1, {mode_text}"), runs, 1, mode, &s1, &TABLE3_EFFORT_S1, "total", eff);
+    out += &table(&format!("Table 4: fitness (%), scenario 2 (w2 × 1.5), IC1, {mode_text}"), runs, 2, mode, &s2, &TABLE4_FITNESS_S2, "average", fit);
+    out += &table(&format!("Table 5: torque effort ∫τ² dt over [0, 7] s, scenario 2, IC1, {mode_text}"), runs, 2, mode, &s2, &TABLE5_EFFORT_S2, "total", eff);
+    out
+}
+
+/// Every run in one table: fitness average, q fitness, effort total, divergence.
+pub fn all_runs_table(runs: &[StudyRun]) -> String {
+    let mut s = String::from(
+        "### All runs\n\n| scenario | IC | controller | mode | fit p | fit q | fit r | fit avg | ∫τ² total [0,7] | ∫τ² total [0.1,7] | ∫|τ| total | TV total | wall (s) | status |\n|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|\n",
+    );
+    for r in runs {
+        let x = &r.result;
+        let ok = x.divergence.is_none();
+        let v = |f: f64| if ok { fmt_value(Some(f)) } else { "—".into() };
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.3} | {} |",
+            r.scenario,
+            r.initial_condition,
+            r.controller,
+            r.mode,
+            v(x.fitness.p),
+            v(x.fitness.q),
+            v(x.fitness.r),
+            v(x.fitness.average),
+            v(x.effort_full.integral_sq.total),
+            v(x.effort_window.integral_sq.total),
+            v(x.effort_full.integral_abs.total),
+            v(x.effort_full.total_variation.total),
+            x.wall_time,
+            match &x.divergence {
+                None => "ok".to_string(),
+                Some(d) => format!("diverged at t = {:.4} s", d.time),
+            }
+        );
+    }
+    s.push('\n');
+    s
+}
+
+/// Checks the paper's qualitative claims against our runs for one mode.
+pub fn check_claims(runs: &[StudyRun], mode: &str) -> Vec<Claim> {
+    let mut claims = Vec::new();
+    let get = |sc, c| find(runs, sc, 1, c, mode).filter(|r| r.result.divergence.is_none()).map(|r| &r.result);
+    let mut push = |claim: &str, paper: String, ours: Option<(String, bool)>| {
+        let (ours, ok) = ours.unwrap_or(("a run diverged".into(), false));
+        claims.push(Claim { claim: claim.into(), mode: mode.into(), paper, ours, reproduced: ok });
+    };
+    for (sc, paper_fit, paper_eff) in [(1u8, (98.0373, 97.4221), (496.0806, 1105.2)), (2, (96.4619, 96.3319), (1934.4, 16413.0))] {
+        let (new, ecaa) = (get(sc, "new"), get(sc, "ecaa"));
+        push(
+            &format!("scenario {sc}: the new scheme has a higher average fitness than ECAA"),
+            format!("{:.4} % vs {:.4} %", paper_fit.0, paper_fit.1),
+            new.zip(ecaa).map(|(n, e)| (format!("{:.4} % vs {:.4} %", n.fitness.average, e.fitness.average), n.fitness.average > e.fitness.average)),
+        );
+        let paper_ratio = paper_eff.0 / paper_eff.1;
+        push(
+            &format!("scenario {sc}: the new scheme needs much less torque effort than ECAA (Table {} ratio New/ECAA)", if sc == 1 { 3 } else { 5 }),
+            format!("ratio {paper_ratio:.3}"),
+            new.zip(ecaa).map(|(n, e)| {
+                let r = n.effort_full.integral_sq.total / e.effort_full.integral_sq.total;
+                (format!("ratio {r:.3} (∫τ² over [0, 7] s)"), r < 0.75)
+            }),
+        );
+    }
+    let (asmc, ecaa, new) = (get(1, "asmc"), get(1, "ecaa"), get(1, "new"));
+    push(
+        "scenario 1: ASMC needs far more torque effort than ECAA (Table 3 ratio ASMC/ECAA)",
+        "ratio 68.2".into(),
+        asmc.zip(ecaa).map(|(a, e)| {
+            let r = a.effort_full.integral_sq.total / e.effort_full.integral_sq.total;
+            (format!("ratio {r:.3}"), r > 10.0)
+        }),
+    );
+    push(
+        "scenario 1: ASMC has the lowest average fitness of the three",
+        "96.6451 % < 97.4221 % < 98.0373 %".into(),
+        asmc.zip(ecaa).zip(new).map(|((a, e), n)| {
+            (
+                format!("ASMC {:.4} %, ECAA {:.4} %, New {:.4} %", a.fitness.average, e.fitness.average, n.fitness.average),
+                a.fitness.average < e.fitness.average && a.fitness.average < n.fitness.average,
+            )
+        }),
+    );
+    let tracked = runs.iter().filter(|r| r.mode == mode && (r.controller == "ecaa" || r.controller == "new"));
+    let diverged: Vec<String> = tracked.clone().filter(|r| r.result.divergence.is_some()).map(|r| r.result.label.clone()).collect();
+    push(
+        "both schemes keep the vehicle on the trajectory in both scenarios and for all three initial conditions",
+        "Figures 3-12".into(),
+        Some((if diverged.is_empty() { "all runs stable".into() } else { format!("diverged: {}", diverged.join(", ")) }, diverged.is_empty())),
+    );
+    claims
+}
+
+/// Markdown list of the claims.
+pub fn claims_text(claims: &[Claim]) -> String {
+    let mut s = String::from("### Claims of the paper\n\n");
+    for c in claims {
+        let _ = writeln!(
+            s,
+            "- **{}** ({}) — {}: paper {}, ours {}.",
+            c.claim,
+            c.mode,
+            if c.reproduced { "reproduces" } else { "does NOT reproduce" },
+            c.paper,
+            c.ours
+        );
+    }
+    s.push('\n');
+    s
+}
+
+/// The `summary.json` document.
+pub fn summary_json(settings: &Settings, runs: &[StudyRun], claims: &[Claim]) -> serde_json::Value {
+    let runs: Vec<_> = runs
+        .iter()
+        .map(|r| {
+            let x = &r.result;
+            serde_json::to_value(RunJson {
+                label: &x.label,
+                scenario: r.scenario,
+                initial_condition: r.initial_condition,
+                controller: r.controller,
+                mode: r.mode,
+                period: r.period,
+                steps: x.steps,
+                wall_time_s: x.wall_time,
+                steps_per_second: x.steps as f64 / x.wall_time.max(1e-12),
+                diverged: x.divergence.as_ref(),
+                fitness: x.fitness,
+                fitness_desired_mean: x.fitness_desired_mean,
+                effort_0_t: x.effort_full,
+                effort_window: x.effort_window,
+            })
+            .expect("run serializes")
+        })
+        .collect();
+    serde_json::json!({ "schema": 1, "settings": settings, "runs": runs, "claims": claims })
+}
