@@ -3,6 +3,6 @@
 
 pub mod control;
 pub mod experiment;
+pub mod fsutil;
 pub mod params;
 pub mod tuning;
-pub mod fsutil;

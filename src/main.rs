@@ -7,7 +7,11 @@ use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 
 #[derive(Parser)]
-#[command(name = "autopilot", version, about = "Adaptive quadrotor autopilot (ECAA, new scheme, ASMC, PID) and its SITL")]
+#[command(
+    name = "autopilot",
+    version,
+    about = "Adaptive quadrotor autopilot (ECAA, new scheme, ASMC, PID) and its SITL"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -58,13 +62,32 @@ fn main() -> anyhow::Result<()> {
             }
             let variants = controllers
                 .iter()
-                .map(|c| Variant::from_name(c).ok_or_else(|| anyhow::anyhow!("--controllers: unknown controller `{c}` (ecaa, new, new-exact, asmc, pid)")))
+                .map(|c| {
+                    Variant::from_name(c).ok_or_else(|| {
+                        anyhow::anyhow!("--controllers: unknown controller `{c}` (ecaa, new, new-exact, asmc, pid)")
+                    })
+                })
                 .collect::<anyhow::Result<Vec<_>>>()?;
-            let opts = StudyOptions { out, dt, ts, substeps, scenarios: scenario, variants, yaw_sine, plots: !no_plots, csv: !no_csv };
+            let opts = StudyOptions {
+                out,
+                dt,
+                ts,
+                substeps,
+                scenarios: scenario,
+                variants,
+                yaw_sine,
+                plots: !no_plots,
+                csv: !no_csv,
+            };
             let started = std::time::Instant::now();
             let study = run_study(&opts)?;
             println!("{}", study.report);
-            println!("wrote {} files under {} in {:.1} s", study.files.len(), opts.out.display(), started.elapsed().as_secs_f64());
+            println!(
+                "wrote {} files under {} in {:.1} s",
+                study.files.len(),
+                opts.out.display(),
+                started.elapsed().as_secs_f64()
+            );
         }
     }
     Ok(())

@@ -7,7 +7,11 @@ use crate::control::{ControlConfig, V3};
 use crate::params::ParamStore;
 
 fn axes(s: &ParamStore, prefix: &str, suffixes: [&str; 3]) -> V3 {
-    V3::new(s.get(&format!("{prefix}{}", suffixes[0])), s.get(&format!("{prefix}{}", suffixes[1])), s.get(&format!("{prefix}{}", suffixes[2])))
+    V3::new(
+        s.get(&format!("{prefix}{}", suffixes[0])),
+        s.get(&format!("{prefix}{}", suffixes[1])),
+        s.get(&format!("{prefix}{}", suffixes[2])),
+    )
 }
 
 fn pqr(s: &ParamStore, prefix: &str) -> V3 {
@@ -24,8 +28,10 @@ fn optional(v: f64) -> Option<f64> {
 
 /// The controller configuration the parameters describe.
 pub fn control_config(s: &ParamStore) -> ControlConfig {
-    let mut c = ControlConfig::default();
-    c.rate_kind = RateKind::from_index(s.get("RATE_CTRL") as i32).unwrap_or_default();
+    let mut c = ControlConfig {
+        rate_kind: RateKind::from_index(s.get("RATE_CTRL") as i32).unwrap_or_default(),
+        ..Default::default()
+    };
     let inertia = xyz(s, "AC_I");
     let chi = optional(s.get("AC_CHI_EPS")).map_or(Chi::Sign, Chi::Sat);
     let (k1, k2) = (pqr(s, "AC_K1"), pqr(s, "AC_K2"));
@@ -89,11 +95,31 @@ mod tests {
         let r = |v: V3| v.map(|x| x as f32 as f64);
         let mut c = c.clone();
         for v in [
-            &mut c.ecaa.k1, &mut c.ecaa.k2, &mut c.ecaa.gamma1, &mut c.ecaa.gamma2, &mut c.ecaa.gamma3, &mut c.ecaa.inertia_guess,
-            &mut c.new_scheme.k1, &mut c.new_scheme.k2, &mut c.new_scheme.lambda1, &mut c.new_scheme.lambda2, &mut c.new_scheme.lambda3,
-            &mut c.new_scheme.inertia_guess, &mut c.asmc.c, &mut c.asmc.gamma, &mut c.asmc.eps, &mut c.asmc.mu, &mut c.asmc.gain0,
-            &mut c.asmc.inertia_nominal, &mut c.pid.kp, &mut c.pid.ki, &mut c.pid.kd, &mut c.pid.inertia_nominal,
-            &mut c.position.kp, &mut c.position.kd, &mut c.attitude.k_eta,
+            &mut c.ecaa.k1,
+            &mut c.ecaa.k2,
+            &mut c.ecaa.gamma1,
+            &mut c.ecaa.gamma2,
+            &mut c.ecaa.gamma3,
+            &mut c.ecaa.inertia_guess,
+            &mut c.new_scheme.k1,
+            &mut c.new_scheme.k2,
+            &mut c.new_scheme.lambda1,
+            &mut c.new_scheme.lambda2,
+            &mut c.new_scheme.lambda3,
+            &mut c.new_scheme.inertia_guess,
+            &mut c.asmc.c,
+            &mut c.asmc.gamma,
+            &mut c.asmc.eps,
+            &mut c.asmc.mu,
+            &mut c.asmc.gain0,
+            &mut c.asmc.inertia_nominal,
+            &mut c.pid.kp,
+            &mut c.pid.ki,
+            &mut c.pid.kd,
+            &mut c.pid.inertia_nominal,
+            &mut c.position.kp,
+            &mut c.position.kd,
+            &mut c.attitude.k_eta,
         ] {
             *v = r(*v);
         }

@@ -22,12 +22,7 @@ pub struct Disturbance {
 
 impl Default for Disturbance {
     fn default() -> Self {
-        Self {
-            amplitude: [0.1, 0.4, 0.2],
-            frequency: 1.0,
-            phase: [0.0, std::f64::consts::FRAC_PI_2, 0.0],
-            scale: 1.0,
-        }
+        Self { amplitude: [0.1, 0.4, 0.2], frequency: 1.0, phase: [0.0, std::f64::consts::FRAC_PI_2, 0.0], scale: 1.0 }
     }
 }
 

@@ -66,7 +66,11 @@ mod tests {
     fn hover_is_an_equilibrium() {
         let b = body();
         let w = AttitudeWeights::from_inertia(&Vector3::new(0.16, 0.16, 0.32));
-        let x = PlantState { position: Vector3::new(1.0, -2.0, 5.0), euler: Vector3::new(0.0, 0.0, 0.7), ..Default::default() };
+        let x = PlantState {
+            position: Vector3::new(1.0, -2.0, 5.0),
+            euler: Vector3::new(0.0, 0.0, 0.7),
+            ..Default::default()
+        };
         let d = b.derivative(&x, &EulerTrig::new(&x.euler), &w, &Vector3::zeros(), b.hover_thrust(), &Vector3::zeros());
         assert_relative_eq!(d.position, Vector3::zeros());
         assert_relative_eq!(d.velocity, Vector3::zeros(), epsilon = 1e-14);

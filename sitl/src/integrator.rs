@@ -21,15 +21,11 @@ pub fn rk4_step<S: OdeState>(x: &S, t: f64, dt: f64, mut f: impl FnMut(f64, &S) 
 #[inline]
 pub fn rk4_step_from<S: OdeState>(x: &S, t: f64, dt: f64, k1: &S, mut f: impl FnMut(f64, &S) -> S) -> S {
     let half = 0.5 * dt;
-    let k1 = *k1;
-    let k2 = f(t + half, &x.axpy(half, &k1));
+    let k2 = f(t + half, &x.axpy(half, k1));
     let k3 = f(t + half, &x.axpy(half, &k2));
     let k4 = f(t + dt, &x.axpy(dt, &k3));
     // x + dt/6 (k1 + 2 k2 + 2 k3 + k4), accumulated without allocating a sum state.
-    x.axpy(dt / 6.0, &k1)
-        .axpy(dt / 3.0, &k2)
-        .axpy(dt / 3.0, &k3)
-        .axpy(dt / 6.0, &k4)
+    x.axpy(dt / 6.0, k1).axpy(dt / 3.0, &k2).axpy(dt / 3.0, &k3).axpy(dt / 6.0, &k4)
 }
 
 impl OdeState for f64 {

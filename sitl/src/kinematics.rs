@@ -27,9 +27,15 @@ impl EulerTrig {
     pub fn j1(&self) -> Matrix3<f64> {
         let Self { s_phi: sf, c_phi: cf, s_theta: st, c_theta: ct, s_psi: sp, c_psi: cp } = *self;
         Matrix3::new(
-            ct * cp, sf * st * cp - cf * sp, cf * st * cp + sf * sp,
-            ct * sp, sf * st * sp + cf * cp, cf * st * sp - sf * cp,
-            -st, sf * ct, cf * ct,
+            ct * cp,
+            sf * st * cp - cf * sp,
+            cf * st * cp + sf * sp,
+            ct * sp,
+            sf * st * sp + cf * cp,
+            cf * st * sp - sf * cp,
+            -st,
+            sf * ct,
+            cf * ct,
         )
     }
 

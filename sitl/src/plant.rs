@@ -218,7 +218,10 @@ mod tests {
     #[test]
     fn torque_step_produces_w3_times_tau_jump_in_rate_acceleration_at_the_switch() {
         // The w3 jump: the same torque gives 2/3 of the angular acceleration after the switch.
-        let s = Scenario { disturbance: crate::disturbance::Disturbance { scale: 0.0, ..Default::default() }, ..Default::default() };
+        let s = Scenario {
+            disturbance: crate::disturbance::Disturbance { scale: 0.0, ..Default::default() },
+            ..Default::default()
+        };
         let mut p = Plant::new(&s, PlantState::default(), 1e-3);
         let tau = ActuatorInput::Wrench { thrust: 0.0, torque: Vector3::new(0.0, 0.0, 0.01) };
         let before = p.rhs(0.0, p.state(), &tau).rates.z;
@@ -232,10 +235,17 @@ mod tests {
 
     #[test]
     fn rotor_plant_hovers_at_half_throttle_after_the_motor_lag() {
-        let mut s = Scenario { disturbance: crate::disturbance::Disturbance { scale: 0.0, ..Default::default() }, ..Default::default() };
+        let mut s = Scenario {
+            disturbance: crate::disturbance::Disturbance { scale: 0.0, ..Default::default() },
+            ..Default::default()
+        };
         s.actuator.model = ActuatorModel::Rotors;
         let hover = 2.4 * 9.8 / (4.0 * s.actuator.rotors.max_thrust);
-        let x0 = PlantState { position: Vector3::new(0.0, 0.0, 10.0), rotor_thrust: Vector4::repeat(2.4 * 9.8 / 4.0), ..Default::default() };
+        let x0 = PlantState {
+            position: Vector3::new(0.0, 0.0, 10.0),
+            rotor_thrust: Vector4::repeat(2.4 * 9.8 / 4.0),
+            ..Default::default()
+        };
         let mut p = Plant::new(&s, x0, 1e-3);
         for _ in 0..2000 {
             p.step(&ActuatorInput::Motors(Vector4::repeat(hover)));

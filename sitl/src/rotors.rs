@@ -86,11 +86,7 @@ impl RotorParams {
         let k = self.yaw_moment_ratio;
         let [t1, t2, t3, t4] = [thrust[0], thrust[1], thrust[2], thrust[3]];
         let total = t1 + t2 + t3 + t4;
-        let torque = Vector3::new(
-            d * (-t1 + t2 + t3 - t4),
-            d * (-t1 + t2 - t3 + t4),
-            k * (-t1 - t2 + t3 + t4),
-        );
+        let torque = Vector3::new(d * (-t1 + t2 + t3 - t4), d * (-t1 + t2 - t3 + t4), k * (-t1 - t2 + t3 + t4));
         (total, torque)
     }
 

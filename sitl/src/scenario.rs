@@ -164,7 +164,9 @@ impl Scenario {
         }
         positive3("vehicle.inertia", &self.vehicle.inertia)?;
         let i = &self.initial;
-        for (name, v) in [("position", i.position), ("velocity", i.velocity), ("attitude", i.attitude), ("rates", i.rates)] {
+        for (name, v) in
+            [("position", i.position), ("velocity", i.velocity), ("attitude", i.attitude), ("rates", i.rates)]
+        {
             if let Some(v) = v {
                 finite3(&format!("initial.{name}"), &v)?;
             }

@@ -36,7 +36,14 @@ pub struct RateCommand {
 /// ν2d for desired attitude `desired` = (φd, θd, ψd), desired yaw rate `yaw_rate`, measured
 /// attitude `euler` (with its trig `att`) and filter state `xi` (φ, θ; z unused).
 #[inline]
-pub fn rate_command(gains: &AttitudeGains, desired: &V3, yaw_rate: f64, euler: &V3, att: &Attitude, xi: &V3) -> RateCommand {
+pub fn rate_command(
+    gains: &AttitudeGains,
+    desired: &V3,
+    yaw_rate: f64,
+    euler: &V3,
+    att: &Attitude,
+    xi: &V3,
+) -> RateCommand {
     let mut filter_rate = (desired - xi) / gains.filter_time;
     filter_rate.z = 0.0;
     let mut euler_rate_ff = if gains.feedforward { filter_rate } else { V3::zeros() };
@@ -72,10 +79,12 @@ mod tests {
         let cmd = rate_command(&g, &desired, 0.1, &euler, &att, &xi);
         let (sf, cf, tt, ct) = (euler.x.sin(), euler.x.cos(), euler.y.tan(), euler.y.cos());
         let nu = cmd.rates;
-        let euler_rate = V3::new(nu.x + sf * tt * nu.y + cf * tt * nu.z, cf * nu.y - sf * nu.z, (sf * nu.y + cf * nu.z) / ct);
+        let euler_rate =
+            V3::new(nu.x + sf * tt * nu.y + cf * tt * nu.z, cf * nu.y - sf * nu.z, (sf * nu.y + cf * nu.z) / ct);
         let ff = (desired - xi) / g.filter_time;
         let err_yaw = wrap_pi(desired.z - euler.z);
-        let expect = V3::new(ff.x + 20.0 * (desired.x - euler.x), ff.y + 20.0 * (desired.y - euler.y), 0.1 + 20.0 * err_yaw);
+        let expect =
+            V3::new(ff.x + 20.0 * (desired.x - euler.x), ff.y + 20.0 * (desired.y - euler.y), 0.1 + 20.0 * err_yaw);
         assert!((euler_rate - expect).norm() < 1e-10, "{euler_rate} vs {expect}");
     }
 }

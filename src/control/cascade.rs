@@ -109,10 +109,17 @@ impl Cascade {
 
     /// [`Self::evaluate`] with the trigonometry of `m.euler` supplied by the caller.
     #[inline]
-    pub fn evaluate_with_attitude(&self, reference: &Reference, m: &Measurement, att: &Attitude, s: &CascadeState) -> (CascadeOutput, CascadeState) {
+    pub fn evaluate_with_attitude(
+        &self,
+        reference: &Reference,
+        m: &Measurement,
+        att: &Attitude,
+        s: &CascadeState,
+    ) -> (CascadeOutput, CascadeState) {
         let att = *att;
         let o = self.outer(reference, m, &att);
-        let cmd = rate_command(&self.config.attitude, &o.attitude_command, o.yaw_rate, &m.euler, &att, &s.attitude_filter);
+        let cmd =
+            rate_command(&self.config.attitude, &o.attitude_command, o.yaw_rate, &m.euler, &att, &s.attitude_filter);
         let input = RateInput { rates: m.rates, command: cmd.rates };
         let (torque, d_rate) = self.rate.evaluate(&s.rate, &input);
         let out = CascadeOutput {
@@ -129,7 +136,8 @@ impl Cascade {
     pub fn sample(&self, reference: &Reference, m: &Measurement, s: &mut CascadeState, ts: f64) -> CascadeOutput {
         let att = Attitude::new(&m.euler);
         let o = self.outer(reference, m, &att);
-        let cmd = rate_command(&self.config.attitude, &o.attitude_command, o.yaw_rate, &m.euler, &att, &s.attitude_filter);
+        let cmd =
+            rate_command(&self.config.attitude, &o.attitude_command, o.yaw_rate, &m.euler, &att, &s.attitude_filter);
         let input = RateInput { rates: m.rates, command: cmd.rates };
         let torque = self.rate.sample(&mut s.rate, &input, ts);
         s.attitude_filter = filter_sample(&self.config.attitude, &o.attitude_command, &s.attitude_filter, ts);

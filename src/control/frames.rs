@@ -60,7 +60,8 @@ mod tests {
     #[test]
     fn wrap_pi_maps_into_the_half_open_interval() {
         use std::f64::consts::PI;
-        for (a, w) in [(0.5, 0.5), (PI, PI), (-PI, PI), (3.0 * PI, PI), (2.0 * PI + 0.1, 0.1), (-2.0 * PI - 0.1, -0.1)] {
+        for (a, w) in [(0.5, 0.5), (PI, PI), (-PI, PI), (3.0 * PI, PI), (2.0 * PI + 0.1, 0.1), (-2.0 * PI - 0.1, -0.1)]
+        {
             assert!((wrap_pi(a) - w).abs() < 1e-12, "{a} -> {} not {w}", wrap_pi(a));
         }
     }

@@ -31,7 +31,12 @@ mod tests {
 
     #[test]
     fn on_the_reference_the_command_is_the_feed_forward() {
-        let r = Reference { position: V3::new(1.0, 2.0, 3.0), velocity: V3::new(0.1, 0.0, -0.2), acceleration: V3::new(0.0, 0.3, 0.0), ..Default::default() };
+        let r = Reference {
+            position: V3::new(1.0, 2.0, 3.0),
+            velocity: V3::new(0.1, 0.0, -0.2),
+            acceleration: V3::new(0.0, 0.3, 0.0),
+            ..Default::default()
+        };
         let u = virtual_control(&PositionGains::default(), &r, &r.position, &r.velocity);
         assert_eq!(u, r.acceleration);
         let u = virtual_control(&PositionGains::default(), &r, &(r.position + V3::new(0.1, 0.0, 0.0)), &r.velocity);

@@ -108,7 +108,15 @@ mod tests {
     #[test]
     fn hover_needs_m_g_and_level_attitude() {
         let model = VehicleModel::default();
-        let ta = thrust_and_attitude(&model, ThrustMode::Projection, &V3::zeros(), &V3::zeros(), 0.0, &Attitude::new(&V3::zeros()), None);
+        let ta = thrust_and_attitude(
+            &model,
+            ThrustMode::Projection,
+            &V3::zeros(),
+            &V3::zeros(),
+            0.0,
+            &Attitude::new(&V3::zeros()),
+            None,
+        );
         assert!((ta.thrust - 2.4 * 9.8).abs() < 1e-12 && ta.roll == 0.0 && ta.pitch == 0.0);
     }
 }

@@ -89,7 +89,13 @@ mod tests {
 
     #[test]
     fn helix_derivatives_match_finite_differences() {
-        let tr = Trajectory::Helix { radius: 1.3, omega: 0.7, z0: 2.0, climb_rate: 0.3, yaw: YawProfile::Sine { amplitude: 0.2, omega: 0.5 } };
+        let tr = Trajectory::Helix {
+            radius: 1.3,
+            omega: 0.7,
+            z0: 2.0,
+            climb_rate: 0.3,
+            yaw: YawProfile::Sine { amplitude: 0.2, omega: 0.5 },
+        };
         let h = 1e-6;
         for t in [0.0, 1.1, 5.3] {
             let (a, b, m) = (tr.at(t - h), tr.at(t + h), tr.at(t));

@@ -235,6 +235,17 @@ pub fn simulate(spec: &RunSpec) -> RunResult {
     let controller = spec.control.rate_kind.name().to_string();
     let mut energy = V3::zeros();
     let mut impulse = V3::zeros();
+    // The reference at the last stage time: RK4's two midpoint stages share t + dt/2.
+    let last_reference = std::cell::Cell::new((f64::NAN, spec.trajectory.at(0.0)));
+    let reference_at = |t: f64| {
+        let (tc, r) = last_reference.get();
+        if tc == t {
+            return r;
+        }
+        let r = spec.trajectory.at(t);
+        last_reference.set((t, r));
+        r
+    };
     // d/dt of the joint state, sharing the attitude trigonometry between plant and controller.
     let joint_rhs = |p: &Plant, t: f64, j: &Joint| -> (CascadeOutput, Joint) {
         let trig = EulerTrig::new(&j.plant.euler);
@@ -246,7 +257,7 @@ pub fn simulate(spec: &RunSpec) -> RunResult {
             s_psi: trig.s_psi,
             c_psi: trig.c_psi,
         };
-        let (o, dc) = cascade.evaluate_with_attitude(&spec.trajectory.at(t), &measure(&j.plant), &att, &j.control);
+        let (o, dc) = cascade.evaluate_with_attitude(&reference_at(t), &measure(&j.plant), &att, &j.control);
         let d = Joint {
             plant: p.rhs_with_trig(t, &j.plant, &trig, &act.input(&o)),
             control: dc,

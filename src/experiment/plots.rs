@@ -68,12 +68,7 @@ const MAX_ABS: f64 = 1e300;
 /// `_fig07_errors` (rate tracking errors nu - nu_d), `_fig08_path3d` (3-D x,y,z path with desired path),
 /// `_fig09_w1`, `_fig10_w2`, `_fig11_w3` (adaptive estimates est_w* with the true values true_w1, true_w2, true_inertia dashed)
 /// into `dir`, returns every path written. `title` goes in each figure caption.
-pub fn plot_scenario(
-    dir: &Path,
-    prefix: &str,
-    title: &str,
-    runs: &[&TimeSeries],
-) -> Result<Vec<PathBuf>> {
+pub fn plot_scenario(dir: &Path, prefix: &str, title: &str, runs: &[&TimeSeries]) -> Result<Vec<PathBuf>> {
     ensure!(!runs.is_empty(), "plot_scenario: no runs to plot");
     let t_range = time_range(runs);
     let mut written = Vec::new();
@@ -93,50 +88,23 @@ pub fn plot_scenario(
     let angles = StackedFigure {
         caption: format!("{title} — Fig. 4: Euler angles"),
         t_range,
-        panels: stacked_panels(
-            runs,
-            &["φ (rad)", "θ (rad)", "ψ (rad)"],
-            |s| s.euler,
-            Some(|s: &Sample| s.euler_d),
-        ),
+        panels: stacked_panels(runs, &["φ (rad)", "θ (rad)", "ψ (rad)"], |s| s.euler, Some(|s: &Sample| s.euler_d)),
     };
-    written.extend(write_figure(
-        dir,
-        &format!("{prefix}_fig04_angles"),
-        &angles,
-    )?);
+    written.extend(write_figure(dir, &format!("{prefix}_fig04_angles"), &angles)?);
 
     let positions = StackedFigure {
         caption: format!("{title} — Fig. 5: positions"),
         t_range,
-        panels: stacked_panels(
-            runs,
-            &["x (m)", "y (m)", "z (m)"],
-            |s| s.position,
-            Some(|s: &Sample| s.position_d),
-        ),
+        panels: stacked_panels(runs, &["x (m)", "y (m)", "z (m)"], |s| s.position, Some(|s: &Sample| s.position_d)),
     };
-    written.extend(write_figure(
-        dir,
-        &format!("{prefix}_fig05_positions"),
-        &positions,
-    )?);
+    written.extend(write_figure(dir, &format!("{prefix}_fig05_positions"), &positions)?);
 
     let torques = StackedFigure {
         caption: format!("{title} — Fig. 6: control torques"),
         t_range,
-        panels: stacked_panels(
-            runs,
-            &["τ_p (N·m)", "τ_q (N·m)", "τ_r (N·m)"],
-            |s| s.torque,
-            NO_REFERENCE,
-        ),
+        panels: stacked_panels(runs, &["τ_p (N·m)", "τ_q (N·m)", "τ_r (N·m)"], |s| s.torque, NO_REFERENCE),
     };
-    written.extend(write_figure(
-        dir,
-        &format!("{prefix}_fig06_torques"),
-        &torques,
-    )?);
+    written.extend(write_figure(dir, &format!("{prefix}_fig06_torques"), &torques)?);
 
     let errors = StackedFigure {
         caption: format!("{title} — Fig. 7: rate tracking errors ν2 − ν2d"),
@@ -148,27 +116,15 @@ pub fn plot_scenario(
             NO_REFERENCE,
         ),
     };
-    written.extend(write_figure(
-        dir,
-        &format!("{prefix}_fig07_errors"),
-        &errors,
-    )?);
+    written.extend(write_figure(dir, &format!("{prefix}_fig07_errors"), &errors)?);
 
-    let path = PathFigure {
-        caption: format!("{title} — Fig. 8: 3-D path"),
-        curves: path_curves(runs),
-    };
+    let path = PathFigure { caption: format!("{title} — Fig. 8: 3-D path"), curves: path_curves(runs) };
     written.extend(write_figure(dir, &format!("{prefix}_fig08_path3d"), &path)?);
 
     let w1 = StackedFigure {
         caption: format!("{title} — Fig. 9: adaptive estimates θ1 of w1 (true values dashed)"),
         t_range,
-        panels: estimate_panels(
-            runs,
-            &["w1,p (–)", "w1,q (–)", "w1,r (–)"],
-            |s| s.est_w1,
-            |s| s.true_w1,
-        ),
+        panels: estimate_panels(runs, &["w1,p (–)", "w1,q (–)", "w1,r (–)"], |s| s.est_w1, |s| s.true_w1),
     };
     written.extend(write_figure(dir, &format!("{prefix}_fig09_w1"), &w1)?);
 
@@ -201,22 +157,12 @@ pub fn plot_scenario(
 
 /// Figure 12: p, q, r of one controller for several initial conditions (one curve per run, labelled by run.label).
 /// Writes `{prefix}_fig12_initial_conditions.{png,svg}`.
-pub fn plot_initial_conditions(
-    dir: &Path,
-    prefix: &str,
-    title: &str,
-    runs: &[&TimeSeries],
-) -> Result<Vec<PathBuf>> {
+pub fn plot_initial_conditions(dir: &Path, prefix: &str, title: &str, runs: &[&TimeSeries]) -> Result<Vec<PathBuf>> {
     ensure!(!runs.is_empty(), "plot_initial_conditions: no runs to plot");
     let fig = StackedFigure {
         caption: format!("{title} — Fig. 12: angular rates for several initial conditions"),
         t_range: time_range(runs),
-        panels: stacked_panels(
-            runs,
-            &["p (rad/s)", "q (rad/s)", "r (rad/s)"],
-            |s| s.rates,
-            NO_REFERENCE,
-        ),
+        panels: stacked_panels(runs, &["p (rad/s)", "q (rad/s)", "r (rad/s)"], |s| s.rates, NO_REFERENCE),
     };
     write_figure(dir, &format!("{prefix}_fig12_initial_conditions"), &fig)
 }
@@ -224,18 +170,9 @@ pub fn plot_initial_conditions(
 /// Registers the vendored DejaVu Sans as `sans-serif` (once per process).
 fn ensure_font() -> Result<()> {
     static REGISTERED: OnceLock<bool> = OnceLock::new();
-    let ok = *REGISTERED.get_or_init(|| {
-        register_font(
-            FONT,
-            FontStyle::Normal,
-            include_bytes!("fonts/DejaVuSans.ttf"),
-        )
-        .is_ok()
-    });
-    ensure!(
-        ok,
-        "the vendored font fonts/DejaVuSans.ttf could not be registered"
-    );
+    let ok = *REGISTERED
+        .get_or_init(|| register_font(FONT, FontStyle::Normal, include_bytes!("fonts/DejaVuSans.ttf")).is_ok());
+    ensure!(ok, "the vendored font fonts/DejaVuSans.ttf could not be registered");
     Ok(())
 }
 
@@ -322,12 +259,7 @@ fn time_curve(
         let y = value(s)[axis];
         (usable(s.t) && usable(y)).then_some((s.t, y))
     });
-    Curve {
-        label: label.to_string(),
-        color,
-        stroke,
-        segments: segments(points),
-    }
+    Curve { label: label.to_string(), color, stroke, segments: segments(points) }
 }
 
 /// Three panels (one per axis): each run's `value`, plus the first run's `reference` (black dashed).
@@ -342,24 +274,12 @@ fn stacked_panels(
             let mut curves: Vec<_> = runs
                 .iter()
                 .enumerate()
-                .map(|(i, run)| {
-                    time_curve(&run.label, run_color(i), Stroke::Solid, run, axis, value)
-                })
+                .map(|(i, run)| time_curve(&run.label, run_color(i), Stroke::Solid, run, axis, value))
                 .collect();
             if let (Some(reference), Some(first)) = (reference, runs.first()) {
-                curves.push(time_curve(
-                    "desired",
-                    REFERENCE,
-                    Stroke::Dashed,
-                    first,
-                    axis,
-                    reference,
-                ));
+                curves.push(time_curve("desired", REFERENCE, Stroke::Dashed, first, axis, reference));
             }
-            Panel {
-                y_desc: y_descs[axis].to_string(),
-                curves,
-            }
+            Panel { y_desc: y_descs[axis].to_string(), curves }
         })
         .collect()
 }
@@ -373,10 +293,7 @@ fn estimate_panels(
     truth: impl Fn(&Sample) -> V3 + Copy,
 ) -> Vec<Panel> {
     let mut panels = stacked_panels(runs, y_descs, estimate, Some(truth));
-    let first_truth: Vec<V3> = runs
-        .first()
-        .map(|r| r.samples.iter().map(truth).collect())
-        .unwrap_or_default();
+    let first_truth: Vec<V3> = runs.first().map(|r| r.samples.iter().map(truth).collect()).unwrap_or_default();
     for (axis, panel) in panels.iter_mut().enumerate() {
         if let Some(first_ref) = panel.curves.last_mut() {
             first_ref.label = "true".to_string();
@@ -385,14 +302,7 @@ fn estimate_panels(
             let own: Vec<V3> = run.samples.iter().map(truth).collect();
             if own != first_truth {
                 let label = format!("{} true", run.label);
-                panel.curves.push(time_curve(
-                    &label,
-                    run_color(i),
-                    Stroke::Dashed,
-                    run,
-                    axis,
-                    truth,
-                ));
+                panel.curves.push(time_curve(&label, run_color(i), Stroke::Dashed, run, axis, truth));
             }
         }
     }
@@ -406,12 +316,7 @@ fn path_curves(runs: &[&TimeSeries]) -> Vec<Curve<(f64, f64, f64)>> {
             let p = value(s);
             p.iter().all(|v| usable(*v)).then_some((p.x, p.y, p.z))
         });
-        Curve {
-            label: label.to_string(),
-            color,
-            stroke,
-            segments: segments(points),
-        }
+        Curve { label: label.to_string(), color, stroke, segments: segments(points) }
     };
     let mut curves: Vec<_> = runs
         .iter()
@@ -419,9 +324,7 @@ fn path_curves(runs: &[&TimeSeries]) -> Vec<Curve<(f64, f64, f64)>> {
         .map(|(i, run)| path(&run.label, run_color(i), Stroke::Solid, run, |s| s.position))
         .collect();
     if let Some(first) = runs.first() {
-        curves.push(path("desired", REFERENCE, Stroke::Dashed, first, |s| {
-            s.position_d
-        }));
+        curves.push(path("desired", REFERENCE, Stroke::Dashed, first, |s| s.position_d));
     }
     curves
 }
@@ -438,11 +341,7 @@ fn time_range(runs: &[&TimeSeries]) -> (f64, f64) {
 
 /// Min and max of the usable values; (inf, -inf) if there are none.
 fn min_max(values: impl Iterator<Item = f64>) -> (f64, f64) {
-    values
-        .filter(|v| usable(*v))
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
-            (lo.min(v), hi.max(v))
-        })
+    values.filter(|v| usable(*v)).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)))
 }
 
 /// [lo, hi] widened by 5 % per side; a constant (or empty) data set gets a range around it.
@@ -454,11 +353,7 @@ fn padded_range(lo: f64, hi: f64) -> (f64, f64) {
     let span = hi - lo;
     if span <= 1e-9 * scale || span < 1e-280 {
         let center = 0.5 * (lo + hi);
-        let half = if scale > 0.0 {
-            (0.1 * scale).max(1e-9)
-        } else {
-            1.0
-        };
+        let half = if scale > 0.0 { (0.1 * scale).max(1e-9) } else { 1.0 };
         return (center - half, center + half);
     }
     let margin = 0.05 * span;
@@ -502,18 +397,14 @@ where
                 anno.legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], style));
             }
             Stroke::Dashed => {
-                anno.legend(move |(x, y)| {
-                    DashedPathElement::new(vec![(x, y), (x + 24, y)], 6, 3, style)
-                });
+                anno.legend(move |(x, y)| DashedPathElement::new(vec![(x, y), (x + 24, y)], 6, 3, style));
             }
         }
     };
     for segment in &curve.segments {
         let anno = match curve.stroke {
             Stroke::Solid => chart.draw_series(LineSeries::new(segment.iter().cloned(), style))?,
-            Stroke::Dashed => {
-                chart.draw_series(DashedLineSeries::new(segment.iter().cloned(), 8, 5, style))?
-            }
+            Stroke::Dashed => chart.draw_series(DashedLineSeries::new(segment.iter().cloned(), 8, 5, style))?,
         };
         if first {
             label(anno);
@@ -540,17 +431,8 @@ impl Figure for StackedFigure {
         let body = root.titled(&self.caption, (FONT, 26))?;
         let (t0, t1) = self.t_range;
         let t_fmt = tick_formatter(t0, t1);
-        for (panel, area) in self
-            .panels
-            .iter()
-            .zip(body.split_evenly((self.panels.len().max(1), 1)))
-        {
-            let (lo, hi) = min_max(
-                panel
-                    .curves
-                    .iter()
-                    .flat_map(|c| c.segments.iter().flatten().map(|p| p.1)),
-            );
+        for (panel, area) in self.panels.iter().zip(body.split_evenly((self.panels.len().max(1), 1))) {
+            let (lo, hi) = min_max(panel.curves.iter().flat_map(|c| c.segments.iter().flatten().map(|p| p.1)));
             let (y0, y1) = padded_range(lo, hi);
             let y_fmt = tick_formatter(y0, y1);
             let mut chart = ChartBuilder::on(&area)
@@ -577,12 +459,7 @@ impl Figure for StackedFigure {
             for curve in &panel.curves {
                 draw_curve(&mut chart, curve)?;
             }
-            let position = legend_position(
-                panel,
-                (t0, t1),
-                (y0, y1),
-                chart.plotting_area().dim_in_pixel(),
-            );
+            let position = legend_position(panel, (t0, t1), (y0, y1), chart.plotting_area().dim_in_pixel());
             chart
                 .configure_series_labels()
                 .position(position)
@@ -613,18 +490,11 @@ impl Figure for PathFigure {
         let (x0, x1) = padded_range_of(points().map(|p| p.0));
         let (y0, y1) = padded_range_of(points().map(|p| p.1));
         let (z0, z1) = padded_range_of(points().map(|p| p.2));
-        let (x_fmt, y_fmt, z_fmt) = (
-            tick_formatter(x0, x1),
-            tick_formatter(y0, y1),
-            tick_formatter(z0, z1),
-        );
+        let (x_fmt, y_fmt, z_fmt) = (tick_formatter(x0, x1), tick_formatter(y0, y1), tick_formatter(z0, z1));
         // plotters' 3-D y axis is vertical, and (x, y_up, z) is left-handed in its projection:
         // chart coordinates are (x, z, −y) so that the path is shown right-handed, not mirrored.
         let y_fmt = move |v: &f64| y_fmt(&-v);
-        let mut chart =
-            ChartBuilder::on(&body)
-                .margin(20)
-                .build_cartesian_3d(x0..x1, z0..z1, -y1..-y0)?;
+        let mut chart = ChartBuilder::on(&body).margin(20).build_cartesian_3d(x0..x1, z0..z1, -y1..-y0)?;
         chart.with_projection(|mut pb| {
             pb.yaw = 0.65;
             pb.pitch = 0.35;
@@ -653,21 +523,13 @@ impl Figure for PathFigure {
             ("y (m)", (x1 + 0.22 * (x1 - x0), z0, -ym)),
             ("z (m)", (x0, z1 + 0.06 * (z1 - z0), -y0)),
         ];
-        chart.draw_series(
-            axis_names
-                .iter()
-                .map(|(name, pos)| Text::new(name.to_string(), *pos, desc.clone())),
-        )?;
+        chart.draw_series(axis_names.iter().map(|(name, pos)| Text::new(name.to_string(), *pos, desc.clone())))?;
         for curve in &self.curves {
             let curve = Curve {
                 label: curve.label.clone(),
                 color: curve.color,
                 stroke: curve.stroke,
-                segments: curve
-                    .segments
-                    .iter()
-                    .map(|seg| seg.iter().map(|&(x, y, z)| (x, z, -y)).collect())
-                    .collect(),
+                segments: curve.segments.iter().map(|seg| seg.iter().map(|&(x, y, z)| (x, z, -y)).collect()).collect(),
             };
             draw_curve(&mut chart, &curve)?;
         }
@@ -700,12 +562,7 @@ fn legend_position(
     use SeriesLabelPosition::*;
     // Estimated legend box in pixels (14 px labels, 30 px legend icons, 8 px margins), as a
     // fraction of the plotting area.
-    let chars = panel
-        .curves
-        .iter()
-        .map(|c| c.label.chars().count())
-        .max()
-        .unwrap_or(0) as f64;
+    let chars = panel.curves.iter().map(|c| c.label.chars().count()).max().unwrap_or(0) as f64;
     let (w, h) = (f64::from(w.max(1)), f64::from(h.max(1)));
     let bw = ((52.0 + 8.0 * chars) / w).min(1.0);
     let bh = ((12.0 + 20.0 * panel.curves.len() as f64) / h).min(1.0);
@@ -723,10 +580,7 @@ fn legend_position(
         (MiddleRight, right, middle),
         (MiddleLeft, left, middle),
     ];
-    let (sx, sy) = (
-        (x1 - x0).max(f64::MIN_POSITIVE),
-        (y1 - y0).max(f64::MIN_POSITIVE),
-    );
+    let (sx, sy) = ((x1 - x0).max(f64::MIN_POSITIVE), (y1 - y0).max(f64::MIN_POSITIVE));
     let mut counts = [0usize; 8];
     let mut count = |u: f64, v: f64| {
         for (n, (_, bu, bv)) in counts.iter_mut().zip(&candidates) {
@@ -747,9 +601,7 @@ fn legend_position(
             previous = Some((u, v));
         }
     }
-    let best = (0..candidates.len())
-        .min_by_key(|&i| (counts[i], i))
-        .unwrap_or(0);
+    let best = (0..candidates.len()).min_by_key(|&i| (counts[i], i)).unwrap_or(0);
     candidates[best].0.clone()
 }
 
@@ -770,8 +622,7 @@ fn write_figure(dir: &Path, stem: &str, fig: &impl Figure) -> Result<Vec<PathBuf
             let root = BitMapBackend::new(&tmp, SIZE).into_drawing_area();
             fig.draw(&root)?;
         }
-        std::fs::rename(&tmp, &png)
-            .with_context(|| format!("renaming {} to {}", tmp.display(), png.display()))
+        std::fs::rename(&tmp, &png).with_context(|| format!("renaming {} to {}", tmp.display(), png.display()))
     })();
     if let Err(e) = drawn {
         let _ = std::fs::remove_file(&tmp);
@@ -782,8 +633,7 @@ fn write_figure(dir: &Path, stem: &str, fig: &impl Figure) -> Result<Vec<PathBuf
     let mut text = String::new();
     {
         let root = SVGBackend::with_string(&mut text, SIZE).into_drawing_area();
-        fig.draw(&root)
-            .with_context(|| format!("drawing {} ({})", svg.display(), fig.caption()))?;
+        fig.draw(&root).with_context(|| format!("drawing {} ({})", svg.display(), fig.caption()))?;
     }
     crate::fsutil::write_bytes_atomically(&svg, text.as_bytes())
         .with_context(|| format!("writing {}", svg.display()))?;
@@ -800,11 +650,7 @@ mod tests {
             .map(|k| {
                 let t = k as f64 * 0.025;
                 let w = |a: f64, f: f64| {
-                    V3::new(
-                        a * (f * t + phase).sin(),
-                        a * (f * t + phase + 1.0).sin(),
-                        a * (f * t + phase + 2.0).cos(),
-                    )
+                    V3::new(a * (f * t + phase).sin(), a * (f * t + phase + 1.0).sin(), a * (f * t + phase + 2.0).cos())
                 };
                 let decay = (-t).exp();
                 Sample {
@@ -827,10 +673,7 @@ mod tests {
                 }
             })
             .collect();
-        TimeSeries {
-            label: label.to_string(),
-            samples,
-        }
+        TimeSeries { label: label.to_string(), samples }
     }
 
     fn check(paths: &[PathBuf], caption: &str) {
@@ -875,10 +718,7 @@ mod tests {
             "fig11_w3",
         ] {
             for ext in ["png", "svg"] {
-                assert!(
-                    paths.contains(&dir.join(format!("scen_{fig}.{ext}"))),
-                    "{fig}.{ext} not returned"
-                );
+                assert!(paths.contains(&dir.join(format!("scen_{fig}.{ext}"))), "{fig}.{ext} not returned");
             }
         }
         check(&paths, title);
@@ -886,10 +726,7 @@ mod tests {
         let paths = plot_initial_conditions(&dir, "ic", "Initial conditions", &[&a, &b]).unwrap();
         assert_eq!(
             paths,
-            vec![
-                dir.join("ic_fig12_initial_conditions.png"),
-                dir.join("ic_fig12_initial_conditions.svg")
-            ]
+            vec![dir.join("ic_fig12_initial_conditions.png"), dir.join("ic_fig12_initial_conditions.svg")]
         );
         check(&paths, "Initial conditions");
 
@@ -904,6 +741,26 @@ mod tests {
     }
 
     #[test]
+    fn degenerate_runs_still_plot() {
+        let dir = std::env::temp_dir().join(format!("autopilot-plots-degenerate-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let empty = TimeSeries { label: "empty".to_string(), samples: Vec::new() };
+        let mut nan = synthetic("nan", 0.0, 1.0);
+        for s in &mut nan.samples {
+            s.rates = V3::repeat(f64::NAN);
+            s.position = V3::repeat(f64::INFINITY);
+            s.est_w1 = V3::zeros();
+        }
+        let constant = TimeSeries { label: "single".to_string(), samples: vec![Sample::default()] };
+        let paths = plot_scenario(&dir, "deg", "Degenerate", &[&nan, &empty, &constant]).unwrap();
+        check(&paths, "Degenerate");
+        let paths = plot_initial_conditions(&dir, "deg", "Degenerate", &[&constant]).unwrap();
+        check(&paths, "Degenerate");
+        assert!(plot_scenario(&dir, "none", "None", &[]).is_err());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
     fn ranges_are_guarded() {
         assert_eq!(padded_range(f64::INFINITY, f64::NEG_INFINITY), (-1.0, 1.0));
         assert_eq!(padded_range(0.0, 0.0), (-1.0, 1.0));
@@ -911,13 +768,7 @@ mod tests {
         assert!(lo < 2.0 && hi > 2.0);
         let (lo, hi) = padded_range(0.0, 10.0);
         assert!((lo + 0.5).abs() < 1e-12 && (hi - 10.5).abs() < 1e-12);
-        assert_eq!(
-            min_max([1.0, f64::NAN, -2.0, f64::INFINITY].into_iter()),
-            (-2.0, 1.0)
-        );
-        assert_eq!(
-            segments([Some(1), None, None, Some(2), Some(3), None].into_iter()),
-            vec![vec![1], vec![2, 3]]
-        );
+        assert_eq!(min_max([1.0, f64::NAN, -2.0, f64::INFINITY].into_iter()), (-2.0, 1.0));
+        assert_eq!(segments([Some(1), None, None, Some(2), Some(3), None].into_iter()), vec![vec![1], vec![2, 3]]);
     }
 }

@@ -74,7 +74,8 @@ pub struct Settings {
 }
 
 fn find<'a>(runs: &'a [StudyRun], scenario: u8, ic: usize, controller: &str, mode: &str) -> Option<&'a StudyRun> {
-    runs.iter().find(|r| r.scenario == scenario && r.initial_condition == ic && r.controller == controller && r.mode == mode)
+    runs.iter()
+        .find(|r| r.scenario == scenario && r.initial_condition == ic && r.controller == controller && r.mode == mode)
 }
 
 fn fitness_row(f: &Fitness, row: usize) -> f64 {
@@ -95,16 +96,22 @@ fn fmt_value(v: Option<f64>) -> String {
 }
 
 /// Markdown table: rows p, q, r, last; for each controller "ours" then "paper" when printed.
+/// Which runs one table shows.
+struct TableOf<'a> {
+    scenario: u8,
+    mode: &'a str,
+    controllers: &'a [&'a str],
+}
+
 fn table(
     title: &str,
     runs: &[StudyRun],
-    scenario: u8,
-    mode: &str,
-    controllers: &[&str],
+    of: &TableOf,
     paper: &[(&str, Row4)],
     last_row: &str,
     value: impl Fn(&RunResult, usize) -> f64,
 ) -> String {
+    let TableOf { scenario, mode, controllers } = *of;
     let mut s = format!("### {title}\n\n| variable |");
     for c in controllers {
         let _ = write!(s, " {c} (ours) |");
@@ -148,10 +155,39 @@ pub fn paper_tables(runs: &[StudyRun], mode: &str, mode_text: &str) -> String {
     let fit = |r: &RunResult, row| fitness_row(&r.fitness, row);
     let eff = |r: &RunResult, row| effort_row(&r.effort_full.integral_sq, row);
     let mut out = String::new();
-    out += &table(&format!("Table 2: fitness (%) of the rotational states, scenario 1, IC1, {mode_text}"), runs, 1, mode, &s1, &TABLE2_FITNESS_S1, "average", fit);
-    out += &table(&format!("Table 3: torque effort ∫τ² dt over [0, 7] s, scenario 1, IC1, {mode_text}"), runs, 1, mode, &s1, &TABLE3_EFFORT_S1, "total", eff);
-    out += &table(&format!("Table 4: fitness (%), scenario 2 (w2 × 1.5), IC1, {mode_text}"), runs, 2, mode, &s2, &TABLE4_FITNESS_S2, "average", fit);
-    out += &table(&format!("Table 5: torque effort ∫τ² dt over [0, 7] s, scenario 2, IC1, {mode_text}"), runs, 2, mode, &s2, &TABLE5_EFFORT_S2, "total", eff);
+    let (one, two) = (TableOf { scenario: 1, mode, controllers: &s1 }, TableOf { scenario: 2, mode, controllers: &s2 });
+    out += &table(
+        &format!("Table 2: fitness (%) of the rotational states, scenario 1, IC1, {mode_text}"),
+        runs,
+        &one,
+        &TABLE2_FITNESS_S1,
+        "average",
+        fit,
+    );
+    out += &table(
+        &format!("Table 3: torque effort ∫τ² dt over [0, 7] s, scenario 1, IC1, {mode_text}"),
+        runs,
+        &one,
+        &TABLE3_EFFORT_S1,
+        "total",
+        eff,
+    );
+    out += &table(
+        &format!("Table 4: fitness (%), scenario 2 (w2 × 1.5), IC1, {mode_text}"),
+        runs,
+        &two,
+        &TABLE4_FITNESS_S2,
+        "average",
+        fit,
+    );
+    out += &table(
+        &format!("Table 5: torque effort ∫τ² dt over [0, 7] s, scenario 2, IC1, {mode_text}"),
+        runs,
+        &two,
+        &TABLE5_EFFORT_S2,
+        "total",
+        eff,
+    );
     out
 }
 
@@ -198,16 +234,26 @@ pub fn check_claims(runs: &[StudyRun], mode: &str) -> Vec<Claim> {
         let (ours, ok) = ours.unwrap_or(("a run diverged".into(), false));
         claims.push(Claim { claim: claim.into(), mode: mode.into(), paper, ours, reproduced: ok });
     };
-    for (sc, paper_fit, paper_eff) in [(1u8, (98.0373, 97.4221), (496.0806, 1105.2)), (2, (96.4619, 96.3319), (1934.4, 16413.0))] {
+    for (sc, paper_fit, paper_eff) in
+        [(1u8, (98.0373, 97.4221), (496.0806, 1105.2)), (2, (96.4619, 96.3319), (1934.4, 16413.0))]
+    {
         let (new, ecaa) = (get(sc, "new"), get(sc, "ecaa"));
         push(
             &format!("scenario {sc}: the new scheme has a higher average fitness than ECAA"),
             format!("{:.4} % vs {:.4} %", paper_fit.0, paper_fit.1),
-            new.zip(ecaa).map(|(n, e)| (format!("{:.4} % vs {:.4} %", n.fitness.average, e.fitness.average), n.fitness.average > e.fitness.average)),
+            new.zip(ecaa).map(|(n, e)| {
+                (
+                    format!("{:.4} % vs {:.4} %", n.fitness.average, e.fitness.average),
+                    n.fitness.average > e.fitness.average,
+                )
+            }),
         );
         let paper_ratio = paper_eff.0 / paper_eff.1;
         push(
-            &format!("scenario {sc}: the new scheme needs much less torque effort than ECAA (Table {} ratio New/ECAA)", if sc == 1 { 3 } else { 5 }),
+            &format!(
+                "scenario {sc}: the new scheme needs much less torque effort than ECAA (Table {} ratio New/ECAA)",
+                if sc == 1 { 3 } else { 5 }
+            ),
             format!("ratio {paper_ratio:.3}"),
             new.zip(ecaa).map(|(n, e)| {
                 let r = n.effort_full.integral_sq.total / e.effort_full.integral_sq.total;
@@ -229,17 +275,24 @@ pub fn check_claims(runs: &[StudyRun], mode: &str) -> Vec<Claim> {
         "96.6451 % < 97.4221 % < 98.0373 %".into(),
         asmc.zip(ecaa).zip(new).map(|((a, e), n)| {
             (
-                format!("ASMC {:.4} %, ECAA {:.4} %, New {:.4} %", a.fitness.average, e.fitness.average, n.fitness.average),
+                format!(
+                    "ASMC {:.4} %, ECAA {:.4} %, New {:.4} %",
+                    a.fitness.average, e.fitness.average, n.fitness.average
+                ),
                 a.fitness.average < e.fitness.average && a.fitness.average < n.fitness.average,
             )
         }),
     );
     let tracked = runs.iter().filter(|r| r.mode == mode && (r.controller == "ecaa" || r.controller == "new"));
-    let diverged: Vec<String> = tracked.clone().filter(|r| r.result.divergence.is_some()).map(|r| r.result.label.clone()).collect();
+    let diverged: Vec<String> =
+        tracked.clone().filter(|r| r.result.divergence.is_some()).map(|r| r.result.label.clone()).collect();
     push(
         "both schemes keep the vehicle on the trajectory in both scenarios and for all three initial conditions",
         "Figures 3-12".into(),
-        Some((if diverged.is_empty() { "all runs stable".into() } else { format!("diverged: {}", diverged.join(", ")) }, diverged.is_empty())),
+        Some((
+            if diverged.is_empty() { "all runs stable".into() } else { format!("diverged: {}", diverged.join(", ")) },
+            diverged.is_empty(),
+        )),
     );
     claims
 }

@@ -39,7 +39,8 @@ pub struct TimeSeries {
     pub samples: Vec<Sample>,
 }
 
-const HEADER: &str = "t,x,y,z,x_d,y_d,z_d,phi,theta,psi,phi_d,theta_d,psi_d,p,q,r,p_d,q_d,r_d,tau_p,tau_q,tau_r,thrust,\
+const HEADER: &str =
+    "t,x,y,z,x_d,y_d,z_d,phi,theta,psi,phi_d,theta_d,psi_d,p,q,r,p_d,q_d,r_d,tau_p,tau_q,tau_r,thrust,\
 est_w1_p,est_w1_q,est_w1_r,est_w2_p,est_w2_q,est_w2_r,est_w3_p,est_w3_q,est_w3_r,\
 true_w1_p,true_w1_q,true_w1_r,true_w2_p,true_w2_q,true_w2_r,true_i_x,true_i_y,true_i_z";
 

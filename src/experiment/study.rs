@@ -154,7 +154,11 @@ fn write_plots(dir: &Path, opts: &StudyOptions, runs: &[StudyRun]) -> anyhow::Re
         .par_iter()
         .map(|&(sc, mode)| {
             let mut files = Vec::new();
-            let mut ic1: Vec<_> = runs.iter().filter(|r| r.scenario == sc && r.mode == mode && r.initial_condition == 1).map(|r| relabel(r, r.controller)).collect();
+            let mut ic1: Vec<_> = runs
+                .iter()
+                .filter(|r| r.scenario == sc && r.mode == mode && r.initial_condition == 1)
+                .map(|r| relabel(r, r.controller))
+                .collect();
             ic1.sort_by(|a, b| a.label.cmp(&b.label));
             let refs: Vec<_> = ic1.iter().collect();
             let title = format!("scenario {sc}, IC1, {mode}");
@@ -167,7 +171,12 @@ fn write_plots(dir: &Path, opts: &StudyOptions, runs: &[StudyRun]) -> anyhow::Re
                     .collect();
                 let refs: Vec<_> = ics.iter().collect();
                 let title = format!("{}, scenario {sc}, {mode}: initial conditions of eq (50)", v.name());
-                files.extend(super::plots::plot_initial_conditions(dir, &format!("s{sc}-{}-{mode}", v.name()), &title, &refs)?);
+                files.extend(super::plots::plot_initial_conditions(
+                    dir,
+                    &format!("s{sc}-{}-{mode}", v.name()),
+                    &title,
+                    &refs,
+                )?);
             }
             Ok(files)
         })

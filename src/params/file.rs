@@ -27,7 +27,10 @@ pub fn apply_str(store: &mut ParamStore, text: &str, origin: &str) -> Result<usi
         let syntax = |message: String| ParamsFileError::Syntax { path: origin.into(), line: n + 1, message };
         let cols: Vec<&str> = line.split(['\t', ' ']).filter(|c| !c.is_empty()).collect();
         if cols.len() != 5 {
-            return Err(syntax(format!("expected 5 columns (vehicle, component, name, value, type), got {}", cols.len())));
+            return Err(syntax(format!(
+                "expected 5 columns (vehicle, component, name, value, type), got {}",
+                cols.len()
+            )));
         }
         let value: f64 = cols[3].parse().map_err(|_| syntax(format!("value `{}` is not a number", cols[3])))?;
         let kind = cols[4]
@@ -35,8 +38,11 @@ pub fn apply_str(store: &mut ParamStore, text: &str, origin: &str) -> Result<usi
             .ok()
             .and_then(ParamType::from_code)
             .ok_or_else(|| syntax(format!("type `{}` is not 9 (REAL32) or 6 (INT32)", cols[4])))?;
-        let (index, q) = ParamStore::check(cols[2], value, Some(kind))
-            .map_err(|source| ParamsFileError::Value { path: origin.into(), line: n + 1, source })?;
+        let (index, q) = ParamStore::check(cols[2], value, Some(kind)).map_err(|source| ParamsFileError::Value {
+            path: origin.into(),
+            line: n + 1,
+            source,
+        })?;
         updates.push((index, q));
     }
     for &(i, q) in &updates {
@@ -47,7 +53,8 @@ pub fn apply_str(store: &mut ParamStore, text: &str, origin: &str) -> Result<usi
 
 /// Reads and applies a `.params` file.
 pub fn load(store: &mut ParamStore, path: &Path) -> Result<usize, ParamsFileError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ParamsFileError::Io { path: path.display().to_string(), source })?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|source| ParamsFileError::Io { path: path.display().to_string(), source })?;
     apply_str(store, &text, &path.display().to_string())
 }
 

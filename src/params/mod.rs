@@ -169,7 +169,10 @@ mod tests {
         assert!(matches!(s.set("AC_K1_P", -1.0), Err(ParamError::OutOfRange { .. })));
         assert!(matches!(s.set("NO_SUCH", 1.0), Err(ParamError::Unknown(_))));
         assert!(matches!(s.set("RATE_CTRL", 1.5), Err(ParamError::NotInteger { .. })));
-        assert!(matches!(ParamStore::check("RATE_CTRL", 1.0, Some(ParamType::Real32)), Err(ParamError::WrongType { .. })));
+        assert!(matches!(
+            ParamStore::check("RATE_CTRL", 1.0, Some(ParamType::Real32)),
+            Err(ParamError::WrongType { .. })
+        ));
         assert_eq!(s.get("AC_K1_P"), old);
         assert_eq!(s.set("AC_K1_P", 0.1).unwrap(), 0.1f32 as f64);
     }

@@ -4,7 +4,15 @@
 
 use super::{ParamDef, ParamType::Int32 as I, ParamType::Real32 as F};
 
-const fn p(name: &'static str, kind: super::ParamType, default: f64, min: f64, max: f64, unit: &'static str, description: &'static str) -> ParamDef {
+const fn p(
+    name: &'static str,
+    kind: super::ParamType,
+    default: f64,
+    min: f64,
+    max: f64,
+    unit: &'static str,
+    description: &'static str,
+) -> ParamDef {
     ParamDef { name, kind, default, min, max, unit, description }
 }
 
@@ -19,7 +27,15 @@ pub static DEFINITIONS: &[ParamDef] = &[
     p("AC_K2_Q", F, 0.4e-3, 0.0, 100.0, "rad/s^2", "K2, robust term K2 chi (eqs 26, 33), pitch-rate axis"),
     p("AC_K2_R", F, 0.02e-3, 0.0, 100.0, "rad/s^2", "K2, robust term K2 chi (eqs 26, 33), yaw-rate axis"),
     p("AC_CHI_EPS", F, 0.0, 0.0, 10.0, "rad/s", "chi boundary layer: 0 = sgn (paper), > 0 = sat(x/eps)"),
-    p("AC_I_X", F, 0.16, 1e-4, 100.0, "kg m^2", "Initial inertia guess Ix (w3 estimate at t = 0; nominal for ASMC/PID)"),
+    p(
+        "AC_I_X",
+        F,
+        0.16,
+        1e-4,
+        100.0,
+        "kg m^2",
+        "Initial inertia guess Ix (w3 estimate at t = 0; nominal for ASMC/PID)",
+    ),
     p("AC_I_Y", F, 0.16, 1e-4, 100.0, "kg m^2", "Initial inertia guess Iy"),
     p("AC_I_Z", F, 0.32, 1e-4, 100.0, "kg m^2", "Initial inertia guess Iz"),
     // ECAA adaptation gains, eq (27) (printed as Lambda in eq 45: control.md 5).
@@ -43,7 +59,15 @@ pub static DEFINITIONS: &[ParamDef] = &[
     p("NEW_L3_P", F, 1e-3, 0.0, 1e3, "", "New scheme Lambda3 (rho3, eq 35), p"),
     p("NEW_L3_Q", F, 1e-3, 0.0, 1e3, "", "New scheme Lambda3, q"),
     p("NEW_L3_R", F, 1e-3, 0.0, 1e3, "", "New scheme Lambda3, r"),
-    p("NEW_DRHO3", I, 0.0, 0.0, 2.0, "", "d(rho3)/d(nu) in eq 34: 0 paper (S frozen), 1 exact own-axis, 2 full Jacobian"),
+    p(
+        "NEW_DRHO3",
+        I,
+        0.0,
+        0.0,
+        2.0,
+        "",
+        "d(rho3)/d(nu) in eq 34: 0 paper (S frozen), 1 exact own-axis, 2 full Jacobian",
+    ),
     p("NEW_W3_MIN", F, 0.0, 0.0, 100.0, "kg m^2", "New scheme floor on theta3 in the torque (0 = off, paper)"),
     // ASMC baseline (control.md 6).
     p("ASMC_C_P", F, 900.0, 0.0, 1e5, "1/s", "ASMC sliding gain c, p"),

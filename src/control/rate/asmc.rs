@@ -64,7 +64,9 @@ impl Asmc {
             Some(phi) => s.map(|x| (x / phi).clamp(-1.0, 1.0)),
             None => s.map(signum0),
         };
-        let accel = -w1n.component_mul(&gyroscopic(&input.rates)) - self.c.component_mul(&s) - state.gain.component_mul(&switching);
+        let accel = -w1n.component_mul(&gyroscopic(&input.rates))
+            - self.c.component_mul(&s)
+            - state.gain.component_mul(&switching);
         (i.component_mul(&accel), s)
     }
 

@@ -109,7 +109,13 @@ mod tests {
     #[test]
     fn torque_is_minus_w3_times_s_per_axis() {
         let law = Ecaa::default();
-        let st = RateState { nu_hat: V3::new(0.1, -0.9, 0.0), w1: V3::new(-0.5, 0.2, 0.1), w2: V3::new(0.01, 0.02, 0.03), w3: V3::new(0.15, 0.2, 0.3), ..Default::default() };
+        let st = RateState {
+            nu_hat: V3::new(0.1, -0.9, 0.0),
+            w1: V3::new(-0.5, 0.2, 0.1),
+            w2: V3::new(0.01, 0.02, 0.03),
+            w3: V3::new(0.15, 0.2, 0.3),
+            ..Default::default()
+        };
         let inp = RateInput { rates: V3::new(0.12, -1.0, 0.003), command: V3::new(0.0, -0.5, 0.01) };
         let (tau, d) = law.evaluate(&st, &inp);
         // Independent per-axis calculation.

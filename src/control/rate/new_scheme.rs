@@ -194,7 +194,12 @@ mod tests {
 
     fn law() -> NewScheme {
         // Large Λ so that every term matters numerically.
-        NewScheme { lambda1: V3::new(5.0, 3.0, 2.0), lambda2: V3::new(0.1, 0.2, 0.3), lambda3: V3::new(1e-3, 2e-3, 3e-3), ..Default::default() }
+        NewScheme {
+            lambda1: V3::new(5.0, 3.0, 2.0),
+            lambda2: V3::new(0.1, 0.2, 0.3),
+            lambda3: V3::new(1e-3, 2e-3, 3e-3),
+            ..Default::default()
+        }
     }
 
     fn point() -> (V3, V3, V3, V3, V3) {
@@ -241,7 +246,12 @@ mod tests {
         for j in 0..3 {
             let d = fd_nu(|n| l.rho(n, &w1, &w2, &(n - cmd), &chi).rho3, &nu, j);
             for i in 0..3 {
-                assert!((d[i] - full[(i, j)]).abs() < 1e-6 * (1.0 + d[i].abs()), "full drho3[{i}]/dnu[{j}]: {} vs {}", d[i], full[(i, j)]);
+                assert!(
+                    (d[i] - full[(i, j)]).abs() < 1e-6 * (1.0 + d[i].abs()),
+                    "full drho3[{i}]/dnu[{j}]: {} vs {}",
+                    d[i],
+                    full[(i, j)]
+                );
             }
             // The exact own-axis formula is the diagonal of the full Jacobian.
             let own = -l.lambda3[j] * (r.s[j] + nu[j] * (l.k1[j] + l.lambda1[j] * f2[j] + l.lambda2[j]));
@@ -254,13 +264,15 @@ mod tests {
             let mut b = w1;
             a[i] -= h;
             b[i] += h;
-            let d = (l.rho(&nu, &b, &w2, &(nu - cmd), &chi).rho3 - l.rho(&nu, &a, &w2, &(nu - cmd), &chi).rho3) / (2.0 * h);
+            let d =
+                (l.rho(&nu, &b, &w2, &(nu - cmd), &chi).rho3 - l.rho(&nu, &a, &w2, &(nu - cmd), &chi).rho3) / (2.0 * h);
             assert!((d[i] + l.lambda3[i] * nu[i] * r.f[i]).abs() < 1e-9);
             let mut a = w2;
             let mut b = w2;
             a[i] -= h;
             b[i] += h;
-            let d = (l.rho(&nu, &w1, &b, &(nu - cmd), &chi).rho3 - l.rho(&nu, &w1, &a, &(nu - cmd), &chi).rho3) / (2.0 * h);
+            let d =
+                (l.rho(&nu, &w1, &b, &(nu - cmd), &chi).rho3 - l.rho(&nu, &w1, &a, &(nu - cmd), &chi).rho3) / (2.0 * h);
             assert!((d[i] + l.lambda3[i] * nu[i]).abs() < 1e-9);
         }
     }
@@ -279,7 +291,13 @@ mod tests {
     fn torque_equals_minus_theta3_times_the_certainty_equivalent_bracket() {
         let l = law();
         let inp = RateInput { rates: V3::new(0.3, -0.6, 0.2), command: V3::new(0.1, -0.1, 0.0) };
-        let st = RateState { nu_hat: V3::new(0.25, -0.5, 0.1), w1: V3::new(0.1, 0.2, 0.3), w2: V3::new(0.01, 0.0, -0.01), w3: V3::new(0.2, 0.1, 0.3), ..Default::default() };
+        let st = RateState {
+            nu_hat: V3::new(0.25, -0.5, 0.1),
+            w1: V3::new(0.1, 0.2, 0.3),
+            w2: V3::new(0.01, 0.0, -0.01),
+            w3: V3::new(0.2, 0.1, 0.3),
+            ..Default::default()
+        };
         let (tau, _) = l.evaluate(&st, &inp);
         let est = l.estimates(&st, &inp);
         let e = inp.rates - inp.command;

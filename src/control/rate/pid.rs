@@ -27,7 +27,14 @@ impl Default for Pid {
     /// Same proportional bandwidth as the paper's K1; integral time K_p/K_i = 50 ms.
     fn default() -> Self {
         let kp = V3::new(900.0, 1200.0, 1500.0);
-        Self { kp, ki: kp * 20.0, kd: V3::zeros(), derivative_filter: 0.002, integral_limit: 0.5, inertia_nominal: V3::new(0.16, 0.16, 0.32) }
+        Self {
+            kp,
+            ki: kp * 20.0,
+            kd: V3::zeros(),
+            derivative_filter: 0.002,
+            integral_limit: 0.5,
+            inertia_nominal: V3::new(0.16, 0.16, 0.32),
+        }
     }
 }
 
