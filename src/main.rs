@@ -3,8 +3,15 @@
 use anyhow::bail;
 use autopilot::experiment::study::{run_study, StudyOptions};
 use autopilot::experiment::Variant;
+use autopilot::flight::plan::Plan;
+use autopilot::flight::Action;
+use autopilot::geo::Home;
+use autopilot::params::{self, ParamStore};
+use autopilot::{launcher, runtime};
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 
 #[derive(Parser)]
 #[command(
@@ -17,8 +24,62 @@ struct Cli {
     command: Command,
 }
 
+/// Options shared by `run` and `sim`.
+#[derive(clap::Args)]
+struct VehicleArgs {
+    /// Instance N: plant port 4560+N, GCS ports 18570+N/14580+N -> 14550/14540+N.
+    #[arg(long, default_value_t = 0)]
+    instance: u16,
+    /// Parameter file (QGroundControl format) applied over the defaults.
+    #[arg(long, value_name = "FILE")]
+    params: Vec<PathBuf>,
+    /// Timed flight plan (TOML) in simulated time.
+    #[arg(long, value_name = "FILE")]
+    plan: Option<PathBuf>,
+    /// Arm and take off to this altitude at start (m), then hold.
+    #[arg(long, value_name = "M")]
+    takeoff: Option<f64>,
+    /// CSV of the autopilot's state and commands at every step.
+    #[arg(long, value_name = "FILE")]
+    log: Option<PathBuf>,
+    /// Stop after this much simulated time (s).
+    #[arg(long, value_name = "S")]
+    max_time: Option<f64>,
+}
+
 #[derive(Subcommand)]
 enum Command {
+    /// Build-free SITL: start the plant process and fly it (ready for a ground station).
+    Sim {
+        #[command(flatten)]
+        vehicle: VehicleArgs,
+        /// Real time x N, or `max` for as fast as possible.
+        #[arg(long, default_value = "1")]
+        speed: String,
+        /// Plant scenario (TOML).
+        #[arg(long, value_name = "FILE")]
+        scenario: Option<PathBuf>,
+        /// Seed of the plant's random processes (overrides the scenario's).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Pin both processes to this CPU core (fastest lockstep on a small machine).
+        #[arg(long, value_name = "CORE")]
+        pin: Option<usize>,
+        /// CSV of the plant's ground truth at every step.
+        #[arg(long, value_name = "FILE")]
+        plant_log: Option<PathBuf>,
+        /// The plant binary (default: `sitl` next to this executable).
+        #[arg(long, value_name = "PATH")]
+        sitl_bin: Option<PathBuf>,
+    },
+    /// Run the autopilot alone against a plant that speaks PX4's simulator interface.
+    Run {
+        #[command(flatten)]
+        vehicle: VehicleArgs,
+        /// The plant's HIL endpoint (default 127.0.0.1:4560+instance).
+        #[arg(long, value_name = "ADDR")]
+        sim: Option<std::net::SocketAddr>,
+    },
     /// Reproduce the paper's simulation study in process (Tables 2-5, Figures 3-12).
     Repro {
         /// Output directory (report.md, summary.json, csv/, plots/).
@@ -51,8 +112,86 @@ enum Command {
     },
 }
 
+fn load_params(files: &[PathBuf]) -> anyhow::Result<ParamStore> {
+    let mut p = ParamStore::default();
+    for f in files {
+        params::file::load(&mut p, f)?;
+    }
+    Ok(p)
+}
+
+fn run_options(v: &VehicleArgs, plant: std::net::SocketAddr) -> anyhow::Result<runtime::RunOptions> {
+    let params = load_params(&v.params)?;
+    let mut plan = match &v.plan {
+        Some(p) => Plan::load(p)?,
+        None => Plan::default(),
+    };
+    if let Some(alt) = v.takeoff {
+        if !(alt.is_finite() && alt > 0.0) {
+            bail!("--takeoff must be a positive altitude");
+        }
+        plan.steps.insert(0, (0.0, Action::Takeoff { altitude: alt }));
+        plan.steps.insert(0, (0.0, Action::Arm));
+    }
+    Ok(runtime::RunOptions {
+        plant,
+        instance: v.instance,
+        params,
+        plan,
+        home: Home::default(),
+        log: v.log.clone(),
+        max_time: v.max_time,
+    })
+}
+
+fn stop_flag() -> anyhow::Result<Arc<AtomicBool>> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let s = stop.clone();
+    ctrlc::set_handler(move || s.store(true, Ordering::Relaxed))?;
+    Ok(stop)
+}
+
+fn default_plant(instance: u16) -> std::net::SocketAddr {
+    std::net::SocketAddr::from(([127, 0, 0, 1], 4560 + instance))
+}
+
 fn main() -> anyhow::Result<()> {
     match Cli::parse().command {
+        Command::Run { vehicle, sim } => {
+            let opts = run_options(&vehicle, sim.unwrap_or_else(|| default_plant(vehicle.instance)))?;
+            runtime::run(opts, stop_flag()?, || false)?;
+        }
+        Command::Sim { vehicle, speed, scenario, seed, pin, plant_log, sitl_bin } => {
+            if speed != "max" && !speed.parse::<f64>().is_ok_and(|s| s.is_finite() && s > 0.0) {
+                bail!("--speed must be a positive number or `max`");
+            }
+            let opts = run_options(&vehicle, default_plant(vehicle.instance))?;
+            if let Some(core) = pin {
+                launcher::pin_to_core(core)?;
+            }
+            let stop = stop_flag()?;
+            let binary = match sitl_bin {
+                Some(b) => b,
+                None => {
+                    let b = launcher::default_plant_binary();
+                    launcher::ensure_plant_built(&b)?;
+                    b
+                }
+            };
+            let child = launcher::spawn_plant(&launcher::PlantOptions {
+                binary,
+                instance: vehicle.instance,
+                speed,
+                rate_hz: opts.params.get("RATE_LOOP_HZ") as u32,
+                scenario,
+                seed,
+                log: plant_log,
+                max_time: vehicle.max_time,
+            })?;
+            // Stops the plant however this scope is left (including a panic).
+            let mut plant = launcher::PlantGuard(child);
+            runtime::run(opts, stop, || matches!(plant.0.try_wait(), Ok(Some(_))))?;
+        }
         Command::Repro { out, dt, ts, substeps, scenario, controllers, yaw_sine, no_plots, no_csv } => {
             if !(dt.is_finite() && dt > 0.0 && ts.is_finite() && ts > 0.0) || substeps == 0 {
                 bail!("--dt, --ts and --substeps must be positive");

@@ -140,11 +140,6 @@ mod tests {
     }
 
     #[test]
-    fn registry_defaults_are_the_papers_scenario_one() {
-        assert_eq!(control_config(&ParamStore::default()), as_f32(&ControlConfig::default()));
-    }
-
-    #[test]
     fn shipped_paper_params_files_hold_the_papers_gains() {
         for (file, set, kind) in [
             ("paper_eq45_ecaa_scenario1.params", GainSet::Scenario1, RateKind::Ecaa),

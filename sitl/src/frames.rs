@@ -150,7 +150,11 @@ mod tests {
             assert_relative_eq!(y, s * q.j, epsilon = 1e-14);
             assert_relative_eq!(z, s * q.k, epsilon = 1e-14);
             let ours = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
-            assert_relative_eq!(*ours.to_rotation_matrix().matrix(), rotation_ned_frd(&EulerTrig::new(&a)), epsilon = 1e-14);
+            assert_relative_eq!(
+                *ours.to_rotation_matrix().matrix(),
+                rotation_ned_frd(&EulerTrig::new(&a)),
+                epsilon = 1e-14
+            );
         }
     }
 
@@ -183,7 +187,11 @@ mod tests {
     #[test]
     fn body_velocity_of_a_yawed_vehicle_flying_north() {
         // Yawed 90° to the east in NED (paper ψ = −π/2), flying north: north is to the body's left.
-        let s = PlantState { velocity: Vector3::new(2.0, 0.0, 0.0), euler: Vector3::new(0.0, 0.0, -std::f64::consts::FRAC_PI_2), ..Default::default() };
+        let s = PlantState {
+            velocity: Vector3::new(2.0, 0.0, 0.0),
+            euler: Vector3::new(0.0, 0.0, -std::f64::consts::FRAC_PI_2),
+            ..Default::default()
+        };
         let t = NedTruth::new(&s, &Vector3::zeros(), &Vector3::zeros());
         assert_relative_eq!(t.body_velocity(), Vector3::new(0.0, -2.0, 0.0), epsilon = 1e-12);
     }

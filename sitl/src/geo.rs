@@ -106,7 +106,11 @@ mod tests {
 
     #[test]
     fn round_trip_is_exact_to_a_micrometre() {
-        for home in [Home::default(), Home { lat: -35.363261, lon: 149.165230, alt: 584.0 }, Home { lat: 0.0, lon: -179.9, alt: 0.0 }] {
+        for home in [
+            Home::default(),
+            Home { lat: -35.363261, lon: 149.165230, alt: 584.0 },
+            Home { lat: 0.0, lon: -179.9, alt: 0.0 },
+        ] {
             let ltp = LocalTangentPlane::new(home);
             for p in [[0.0, 0.0, 0.0], [1234.5, -987.6, -120.0], [-3000.0, 4000.0, 15.0]] {
                 let back = ltp.to_ned(&ltp.to_geodetic(p[0], p[1], p[2]));

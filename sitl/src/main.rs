@@ -1,12 +1,111 @@
-//! `sitl`: the plant process. For now it validates a scenario and prints its regimes.
+//! `sitl`: the plant process. A MAVLink HIL lockstep server on UDP (see `sitl/README.md`).
+//!
+//! ```text
+//! sitl [--scenario FILE] [--seed N] [--instance N | --bind ADDR] [--rate HZ] [--speed N|max]
+//!      [--timeout-ms MS] [--max-time S] [--log FILE] [--cpu N]
+//! ```
+
+use anyhow::Context;
+use clap::Parser;
+use sitl::link::{LinkConfig, LockstepServer, BASE_PORT};
+use sitl::pacing::Speed;
+use sitl::sim::Simulation;
+use sitl::Scenario;
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+
+/// Quadrotor plant for software-in-the-loop: a MAVLink HIL lockstep server on UDP.
+#[derive(Parser, Debug)]
+#[command(name = "sitl", version)]
+struct Cli {
+    /// Scenario TOML (default: rotors, ground, at rest at the origin, noise on).
+    #[arg(long, value_name = "FILE")]
+    scenario: Option<PathBuf>,
+    /// Noise seed, overriding the scenario's `seed`.
+    #[arg(long, value_name = "N")]
+    seed: Option<u64>,
+    /// Vehicle instance: listen on 127.0.0.1:(4560 + N).
+    #[arg(long, default_value_t = 0, value_name = "N")]
+    instance: u16,
+    /// Listen address, overrides --instance (port 0: any free port, printed on stdout).
+    #[arg(long, value_name = "ADDR")]
+    bind: Option<SocketAddr>,
+    /// Lockstep rate, Hz; 1e6 / rate must be a whole number of microseconds.
+    #[arg(long, default_value_t = 1000, value_name = "HZ")]
+    rate: u32,
+    /// Simulated seconds per wall second, or `max` for no sleeping.
+    #[arg(long, default_value = "1", value_name = "N|max")]
+    speed: Speed,
+    /// Wall milliseconds to wait for an answer before resending the step.
+    #[arg(long, default_value_t = 50, value_name = "MS", value_parser = clap::value_parser!(u64).range(1..))]
+    timeout_ms: u64,
+    /// Stop after this much simulated time, s.
+    #[arg(long, value_name = "SECONDS")]
+    max_time: Option<f64>,
+    /// Ground-truth CSV (paper frame, one row per step).
+    #[arg(long, value_name = "FILE")]
+    log: Option<PathBuf>,
+    /// Pin the plant to this CPU (Linux). Put the autopilot on the same CPU for the fastest
+    /// lockstep: no cross-CPU wake-ups.
+    #[arg(long, value_name = "N")]
+    cpu: Option<usize>,
+}
+
 fn main() -> anyhow::Result<()> {
-    let path = std::env::args().nth(1);
-    let scenario = match path {
-        Some(p) => sitl::Scenario::load(std::path::Path::new(&p))?,
-        None => sitl::Scenario::default(),
-    };
-    for (t, i) in scenario.inertia_regimes() {
-        println!("t >= {t} s: inertia {:?}", i.as_slice());
+    let cli = Cli::parse();
+    if let Some(t) = cli.max_time {
+        anyhow::ensure!(
+            t.is_finite() && t >= 0.0,
+            "--max-time must be a finite, non-negative number of seconds, got {t}"
+        );
     }
+    if let Some(cpu) = cli.cpu {
+        sitl::udp::pin_to_cpu(cpu).with_context(|| format!("--cpu {cpu}"))?;
+    }
+    let mut scenario = match &cli.scenario {
+        Some(path) => Scenario::load(path)?,
+        None => Scenario::sitl_default(),
+    };
+    if let Some(seed) = cli.seed {
+        scenario.seed = seed;
+    }
+    let sim = Simulation::new(&scenario, scenario.initial_state_or_zero(), cli.rate)?;
+    let (dt_us, substeps) = (sim.dt_us(), sim.substeps());
+    let bind = match cli.bind {
+        Some(addr) => addr,
+        None => {
+            let port = BASE_PORT.checked_add(cli.instance).context("--instance too large for a UDP port")?;
+            SocketAddr::from(([127, 0, 0, 1], port))
+        }
+    };
+    let cfg = LinkConfig { timeout: Duration::from_millis(cli.timeout_ms), speed: cli.speed, max_time: cli.max_time };
+    let mut server = LockstepServer::bind(bind, sim, cfg).with_context(|| format!("cannot bind UDP {bind}"))?;
+    if let Some(path) = &cli.log {
+        let file = std::fs::File::create(path).with_context(|| format!("cannot create --log {}", path.display()))?;
+        server.set_log(Box::new(file))?;
+    }
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = Arc::clone(&stop);
+    ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed))
+        .context("cannot install the SIGINT/SIGTERM handler")?;
+    let speed = match cli.speed {
+        Speed::Max => "max".to_string(),
+        Speed::Factor(f) => format!("{f}x"),
+    };
+    println!(
+        "sitl: listening on {} (scenario {:?}, rate {} Hz, dt {} us, {} substeps, speed {}, timeout {} ms)",
+        server.local_addr()?,
+        scenario.name,
+        cli.rate,
+        dt_us,
+        substeps,
+        speed,
+        cli.timeout_ms
+    );
+    let counters = server.run(&stop)?;
+    eprintln!("sitl: {counters} t={}", server.simulation().time());
     Ok(())
 }

@@ -31,6 +31,8 @@ pub struct Plant {
     regime: usize,
     disturbance: CompiledDisturbance,
     actuator: Actuator,
+    /// Thrust multiplier per rotor (motor faults); 1 = healthy.
+    motor_efficiency: Vector4<f64>,
     ground: bool,
     dt: f64,
     step: u64,
@@ -61,6 +63,7 @@ impl Plant {
             regime: 0,
             disturbance: scenario.disturbance.compile(),
             actuator: scenario.actuator,
+            motor_efficiency: Vector4::repeat(1.0),
             ground: scenario.ground,
             dt,
             step: 0,
@@ -99,6 +102,22 @@ impl Plant {
         &self.actuator
     }
 
+    /// Sets the thrust multiplier of each rotor (PX4 quad-X order), e.g. 0.5 for a motor that
+    /// delivers half its commanded thrust. Applies to motor commands only, not to wrench inputs.
+    pub fn set_motor_efficiency(&mut self, efficiency: Vector4<f64>) {
+        self.motor_efficiency = efficiency;
+    }
+
+    pub fn motor_efficiency(&self) -> &Vector4<f64> {
+        &self.motor_efficiency
+    }
+
+    /// Rotor thrust set points of normalized commands, with the motor efficiencies applied.
+    #[inline]
+    fn thrust_setpoint(&self, command: &Vector4<f64>) -> Vector4<f64> {
+        self.actuator.rotors.thrust_setpoint(command).component_mul(&self.motor_efficiency)
+    }
+
     /// The attitude weights w1, w3 in force during the current step.
     pub fn weights(&self) -> &AttitudeWeights {
         &self.regimes[self.regime].2
@@ -134,7 +153,7 @@ impl Plant {
                 let rotors = &self.actuator.rotors;
                 let (u, tau) = rotors.wrench(&x.rotor_thrust);
                 let mut d = self.body.derivative(x, trig, self.weights(), &w2, u, &tau);
-                d.rotor_thrust = rotors.thrust_rate(&rotors.thrust_setpoint(cmd), &x.rotor_thrust);
+                d.rotor_thrust = rotors.thrust_rate(&self.thrust_setpoint(cmd), &x.rotor_thrust);
                 d
             }
             // A wrench request on a rotor plant: no motors respond (a configuration error that
@@ -145,7 +164,7 @@ impl Plant {
             // Motor commands on an ideal plant: apply the wrench the rotor geometry would give.
             (ActuatorModel::Ideal, ActuatorInput::Motors(cmd)) => {
                 let rotors = &self.actuator.rotors;
-                let (u, tau) = rotors.wrench(&rotors.thrust_setpoint(cmd));
+                let (u, tau) = rotors.wrench(&self.thrust_setpoint(cmd));
                 self.body.derivative(x, trig, self.weights(), &w2, u, &tau)
             }
         }
@@ -251,6 +270,22 @@ mod tests {
             p.step(&ActuatorInput::Motors(Vector4::repeat(hover)));
         }
         assert_relative_eq!(p.state().position, Vector3::new(0.0, 0.0, 10.0), epsilon = 1e-9);
+    }
+
+    #[test]
+    fn a_weak_motor_scales_its_rotor_thrust() {
+        let mut s = Scenario {
+            disturbance: crate::disturbance::Disturbance { scale: 0.0, ..Default::default() },
+            ..Default::default()
+        };
+        s.actuator.model = ActuatorModel::Rotors;
+        let mut p = Plant::new(&s, PlantState::default(), 1e-3);
+        p.set_motor_efficiency(Vector4::new(1.0, 0.5, 1.0, 1.0));
+        for _ in 0..1000 {
+            p.step(&ActuatorInput::Motors(Vector4::repeat(0.5)));
+        }
+        let t = p.state().rotor_thrust / s.actuator.rotors.max_thrust;
+        assert_relative_eq!(t, Vector4::new(0.5, 0.25, 0.5, 0.5), epsilon = 1e-9);
     }
 
     #[test]

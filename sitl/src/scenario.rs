@@ -17,10 +17,26 @@
 //! scale = 1.0
 //! [actuator]
 //! model = "ideal"                # or "rotors", with [actuator.rotors]
+//! [home]                         # geodetic origin for GPS and baro (PX4's default home)
+//! lat = 47.397742
+//! lon = 8.545594
+//! alt = 488.0
+//! [sensors]                      # see `sensors::SensorConfig`
+//! noise = true
+//! gps_rate_hz = 10
+//! [[faults]]                     # see `faults::Fault`
+//! kind = "motor"
+//! time = 5.0
+//! motor = 1
+//! efficiency = 0.5
 //! ```
 
 use crate::disturbance::Disturbance;
+use crate::faults::Fault;
+use crate::geo::Home;
 use crate::rotors::{Actuator, ActuatorModel};
+use crate::sensors::SensorConfig;
+use crate::state::PlantState;
 use crate::vehicle::Vehicle;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -47,6 +63,12 @@ pub struct Scenario {
     pub actuator: Actuator,
     /// A flat ground at z = 0 that the vehicle rests on (off for the paper's free-flight runs).
     pub ground: bool,
+    /// Geodetic origin of the local frame (the `sitl` process's GPS and barometer).
+    pub home: Home,
+    /// Sensor noise and rates (the `sitl` process).
+    pub sensors: SensorConfig,
+    /// Injected faults (the `sitl` process), applied on step boundaries.
+    pub faults: Vec<Fault>,
 }
 
 impl Default for Scenario {
@@ -62,6 +84,9 @@ impl Default for Scenario {
             wind: [0.0; 3],
             actuator: Actuator::default(),
             ground: false,
+            home: Home::default(),
+            sensors: SensorConfig::default(),
+            faults: Vec::new(),
         }
     }
 }
@@ -200,7 +225,64 @@ impl Scenario {
             positive("actuator.rotors.yaw_moment_ratio", r.yaw_moment_ratio)?;
             positive("actuator.rotors.time_constant", r.time_constant)?;
         }
-        Ok(())
+        self.validate_sitl()
+    }
+
+    /// The sections only the `sitl` process reads: home, sensors, faults.
+    fn validate_sitl(&self) -> Result<(), ScenarioError> {
+        let h = &self.home;
+        if finite("home.lat", h.lat)?.abs() > 90.0 {
+            return Err(invalid("home.lat", format!("must be in [-90, 90] degrees, got {}", h.lat)));
+        }
+        if finite("home.lon", h.lon)?.abs() > 180.0 {
+            return Err(invalid("home.lon", format!("must be in [-180, 180] degrees, got {}", h.lon)));
+        }
+        finite("home.alt", h.alt)?;
+        let s = &self.sensors;
+        for (name, v) in [
+            ("sensors.accel_sigma", s.accel_sigma),
+            ("sensors.gyro_sigma", s.gyro_sigma),
+            ("sensors.mag_sigma", s.mag_sigma),
+            ("sensors.baro_sigma_hpa", s.baro_sigma_hpa),
+        ] {
+            if finite(name, v)? < 0.0 {
+                return Err(invalid(name, format!("must not be negative, got {v}")));
+            }
+        }
+        if !(1.0..=50.0).contains(&finite("sensors.gps_rate_hz", s.gps_rate_hz)?) {
+            return Err(invalid("sensors.gps_rate_hz", format!("must be in [1, 50] Hz, got {}", s.gps_rate_hz)));
+        }
+        crate::faults::validate(&self.faults)
+    }
+
+    /// The `sitl` process's scenario when no file is given: rotor actuators, a ground the
+    /// vehicle starts on at the origin at rest, no inertia switch, no disturbance, sensor
+    /// noise on. `dt = 1 ms`: one RK4 step per 1 kHz lockstep step, 20 steps per motor time
+    /// constant.
+    pub fn sitl_default() -> Self {
+        let mut s = Self {
+            name: "sitl default".to_string(),
+            dt: 1e-3,
+            inertia_schedule: Vec::new(),
+            ground: true,
+            ..Self::default()
+        };
+        s.disturbance.scale = 0.0;
+        s.actuator.model = ActuatorModel::Rotors;
+        s
+    }
+
+    /// The initial plant state with every unset `[initial]` field at zero (rotor thrusts zero).
+    pub fn initial_state_or_zero(&self) -> PlantState {
+        let v = |x: Option<[f64; 3]>| Vector3::from(x.unwrap_or_default());
+        let i = &self.initial;
+        PlantState {
+            position: v(i.position),
+            velocity: v(i.velocity),
+            euler: v(i.attitude),
+            rates: v(i.rates),
+            ..PlantState::default()
+        }
     }
 
     /// The inertia in force from each switch on, starting with Table 1 at t = 0:
@@ -251,5 +333,32 @@ mod tests {
         assert!(err("[[inertia_schedule]]\ntime = 1.0").contains("inertia_schedule[0]"));
         assert!(err("[actuator]\nmodel = \"rotors\"\n[actuator.rotors]\ntime_constant = 0.0")
             .contains("actuator.rotors.time_constant"));
+    }
+
+    #[test]
+    fn sitl_sections_parse_and_name_their_fields() {
+        let s = Scenario::from_toml_str(
+            "[home]\nlat = 10.0\n[sensors]\nnoise = false\ngps_rate_hz = 5\n\
+             [[faults]]\nkind = \"motor\"\ntime = 1.0\nmotor = 3\nefficiency = 0.25\n\
+             [[faults]]\nkind = \"gps_loss\"\ntime = 2.0\nduration = 1.0\n",
+            "test",
+        )
+        .unwrap();
+        assert_eq!((s.home.lat, s.home.lon, s.home.alt), (10.0, 8.545594, 488.0));
+        assert!(!s.sensors.noise && s.sensors.gps_rate_hz == 5.0 && s.sensors.accel_sigma == 0.05);
+        assert_eq!(
+            s.faults,
+            vec![Fault::Motor { time: 1.0, motor: 3, efficiency: 0.25 }, Fault::GpsLoss { time: 2.0, duration: 1.0 },]
+        );
+        assert!(err("[home]\nlat = 91.0").contains("home.lat"));
+        assert!(err("[home]\nlon = nan").contains("home.lon"));
+        assert!(err("[sensors]\ngyro_sigma = -1.0").contains("sensors.gyro_sigma"));
+        assert!(err("[sensors]\ngps_rate_hz = 100").contains("sensors.gps_rate_hz"));
+        assert!(err("[sensors]\nnoize = true").contains("noize"));
+        assert!(
+            err("[[faults]]\nkind = \"motor\"\ntime = 1.0\nmotor = 0\nefficiency = 0.5").contains("faults[0].motor")
+        );
+        assert!(err("[[faults]]\nkind = \"gps_loss\"\ntime = 1.0\nduration = 1.0\nmotor = 1").contains("motor"));
+        assert!(err("[[faults]]\nkind = \"battery\"\ntime = 1.0").contains("battery"));
     }
 }

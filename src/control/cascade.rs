@@ -52,13 +52,14 @@ pub struct CascadeOutput {
     pub torque: V3,
 }
 
-/// The outer loop's result before the rate law runs.
+/// The outer loop's result before the rate law runs (held between outer-loop samples when the
+/// position loop runs slower than the rate loop).
 #[derive(Clone, Copy, Debug, PartialEq)]
-struct Outer {
-    virtual_control: V3,
-    thrust: f64,
-    attitude_command: V3,
-    yaw_rate: f64,
+pub struct Outer {
+    pub virtual_control: V3,
+    pub thrust: f64,
+    pub attitude_command: V3,
+    pub yaw_rate: f64,
 }
 
 /// The cascade with its configuration and selected rate law.
@@ -134,8 +135,19 @@ impl Cascade {
 
     /// Sampled data: the outputs for this sample, holding for `ts`; advances the state.
     pub fn sample(&self, reference: &Reference, m: &Measurement, s: &mut CascadeState, ts: f64) -> CascadeOutput {
+        let o = self.outer_sample(reference, m);
+        self.inner_sample(&o, m, s, ts)
+    }
+
+    /// The position loop alone: U, u and η2d for this reference and measurement.
+    pub fn outer_sample(&self, reference: &Reference, m: &Measurement) -> Outer {
+        self.outer(reference, m, &Attitude::new(&m.euler))
+    }
+
+    /// The attitude and rate loops for a (possibly held) outer-loop result.
+    pub fn inner_sample(&self, o: &Outer, m: &Measurement, s: &mut CascadeState, ts: f64) -> CascadeOutput {
         let att = Attitude::new(&m.euler);
-        let o = self.outer(reference, m, &att);
+        let o = *o;
         let cmd =
             rate_command(&self.config.attitude, &o.attitude_command, o.yaw_rate, &m.euler, &att, &s.attitude_filter);
         let input = RateInput { rates: m.rates, command: cmd.rates };

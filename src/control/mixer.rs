@@ -36,15 +36,17 @@ impl Mixer {
         // Roll/pitch share of each rotor: T_i = τx y_i/(4d) − τy x_i/(4d).
         let mut rp: [f64; 4] = ROTORS.map(|(sx, sy, _)| (torque.x * sy - torque.y * sx) / (4.0 * d));
         let yaw: [f64; 4] = ROTORS.map(|(_, _, s)| torque.z * s / (4.0 * self.yaw_moment_ratio));
-        let (lo, hi) = rp.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| (l.min(v), h.max(v)));
-        let span = hi - lo;
-        if span > t_max {
-            let k = t_max / span;
+        let span = |v: &[f64; 4]| v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| (l.min(x), h.max(x)));
+        let (lo, hi) = span(&rp);
+        if hi - lo > t_max {
+            // Roll/pitch alone exceed the range: scale them down to fit exactly.
+            let k = t_max / (hi - lo);
             rp.iter_mut().for_each(|v| *v *= k);
         }
-        let (lo, hi) = (lo.min(0.0) * (t_max / span).min(1.0), hi.max(0.0) * (t_max / span).min(1.0));
-        // Shift the collective so that roll/pitch fit.
-        let base = collective.clamp(-lo, t_max - hi);
+        let (lo, hi) = span(&rp);
+        // Shift the collective so that roll/pitch fit (centre it if rounding left no room).
+        let (base_lo, base_hi) = (-lo, t_max - hi);
+        let base = if base_lo <= base_hi { collective.clamp(base_lo, base_hi) } else { 0.5 * (base_lo + base_hi) };
         // Scale yaw to the headroom left on every rotor.
         let mut yaw_scale: f64 = 1.0;
         for i in 0..4 {
@@ -82,6 +84,22 @@ mod tests {
         let c = m.mix(25.0, &tau);
         let (u, t) = wrench(&m, &c);
         assert!((u - 25.0).abs() < 1e-9 && (t - tau).norm() < 1e-9, "{u} {t}");
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn any_finite_wrench_gives_commands_in_range(u in -50.0..100.0f64, tx in -20.0..20.0f64, ty in -20.0..20.0f64, tz in -5.0..5.0f64) {
+            let c = Mixer::default().mix(u, &V3::new(tx, ty, tz));
+            proptest::prop_assert!(c.iter().all(|&x| (0.0..=1.0).contains(&x)));
+        }
+    }
+
+    #[test]
+    fn full_hover_thrust_with_a_pitch_request_does_not_panic() {
+        // Regression: rounding once made the collective's clamp bounds cross.
+        let m = Mixer::default();
+        let c = m.mix(4.0 * 5.880000114440918, &V3::new(0.0, 2.07888, 0.0));
+        assert!(c.iter().all(|&x| (0.0..=1.0).contains(&x)));
     }
 
     #[test]

@@ -1,0 +1,433 @@
+//! The HIL lockstep server: one UDP socket, one thread, the plant waits for the autopilot.
+//!
+//! Protocol (sitl/README.md has the full description):
+//!
+//! 1. The server binds `127.0.0.1:4560+instance` (or `--bind`). The autopilot is the client
+//!    and speaks first (a HEARTBEAT). Until then the server polls with a 100 ms timeout.
+//!    Replies go to the *peer*: the first address that sent a valid MAVLink frame, replaced
+//!    whenever a HEARTBEAT arrives from another address (an autopilot restart). Frames from
+//!    other addresses are counted as `other` and ignored.
+//! 2. Step k (`time_usec` = k·dt_us): the server sends HIL_GPS (when due), HIL_STATE_QUATERNION,
+//!    ODOMETRY and finally HIL_SENSOR (id 0, PX4's lockstep trigger), one datagram each,
+//!    MAVLink 2, system 1 / component [`COMPONENT_ID`].
+//! 3. It waits for HIL_ACTUATOR_CONTROLS with `time_usec` equal to step k's. Controls for other
+//!    times are `stale`, other messages `other`, datagrams without a valid frame `garbage`;
+//!    every datagram is parsed on its own (MAVLink 1 or 2), so nothing can stall the next one.
+//! 4. On the answer it integrates [t_k, t_{k+1}) with the decoded input held
+//!    ([`crate::controls`]), logs the truth, and sends step k+1 when the pacer allows.
+//! 5. Without an answer within `timeout` it resends step k's datagrams byte for byte (they
+//!    are cached) and counts a `resend`. Time never advances without an answer.
+
+use crate::controls;
+use crate::pacing::{Pacer, Speed};
+use crate::plant::ActuatorInput;
+use crate::rotors::ActuatorModel;
+use crate::sim::Simulation;
+use crate::truth_log::TruthLog;
+use crate::udp;
+use mavlink::dialects::common::MavMessage;
+use mavlink::error::MessageReadError;
+use mavlink::{MavHeader, MavlinkReader};
+use std::fmt;
+use std::io::{self, ErrorKind, Write};
+use std::net::{SocketAddr, UdpSocket};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// MAVLink system id of the simulated vehicle's sensors.
+pub const SYSTEM_ID: u32 = 1;
+/// MAVLink component id of the simulator (a component id in the user range, not used by PX4).
+pub const COMPONENT_ID: u8 = 51;
+/// Default UDP port; instance i listens on `BASE_PORT + i` (PX4's simulator port).
+pub const BASE_PORT: u16 = 4560;
+/// Poll period while idle, and the longest the server blocks without checking for a stop.
+pub const POLL: Duration = Duration::from_millis(100);
+/// Largest datagram read (bigger ones are truncated and counted as garbage unless a frame fits).
+const RX_BUFFER: usize = 65_536;
+
+/// Link settings.
+#[derive(Clone, Copy, Debug)]
+pub struct LinkConfig {
+    /// Wall time to wait for an answer before resending the step.
+    pub timeout: Duration,
+    pub speed: Speed,
+    /// Stop once simulated time reaches this, s.
+    pub max_time: Option<f64>,
+}
+
+impl Default for LinkConfig {
+    fn default() -> Self {
+        Self { timeout: Duration::from_millis(50), speed: Speed::Factor(1.0), max_time: None }
+    }
+}
+
+/// What happened on the link.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Counters {
+    /// Answered (integrated) steps.
+    pub steps: u64,
+    /// Steps sent again after a timeout.
+    pub resends: u64,
+    /// HIL_ACTUATOR_CONTROLS for another step's time.
+    pub stale: u64,
+    /// Datagrams without a valid MAVLink frame.
+    pub garbage: u64,
+    /// Valid frames of other message types, or from an address that is not the peer.
+    pub other: u64,
+}
+
+impl fmt::Display for Counters {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "steps={} resends={} stale={} garbage={} other={}",
+            self.steps, self.resends, self.stale, self.garbage, self.other
+        )
+    }
+}
+
+/// The encoded datagrams of the current step, kept for byte-identical resends.
+#[derive(Debug, Default)]
+struct StepDatagrams {
+    bytes: Vec<u8>,
+    ends: [usize; 4],
+    count: usize,
+    sequence: u8,
+}
+
+impl StepDatagrams {
+    fn clear(&mut self) {
+        self.bytes.clear();
+        self.count = 0;
+    }
+
+    fn push(&mut self, msg: &MavMessage) {
+        let header = MavHeader { system_id: SYSTEM_ID, component_id: COMPONENT_ID, sequence: self.sequence };
+        self.sequence = self.sequence.wrapping_add(1);
+        mavlink::write_v2_msg(&mut self.bytes, header, msg).expect("writing to a Vec cannot fail");
+        self.ends[self.count] = self.bytes.len();
+        self.count += 1;
+    }
+
+    /// The datagrams, in send order.
+    fn slices(&self) -> ([&[u8]; 4], usize) {
+        let mut out: [&[u8]; 4] = [&[]; 4];
+        let mut start = 0;
+        for (i, &end) in self.ends[..self.count].iter().enumerate() {
+            out[i] = &self.bytes[start..end];
+            start = end;
+        }
+        (out, self.count)
+    }
+}
+
+/// What one received datagram amounts to.
+#[derive(Debug, Default)]
+struct Received {
+    answer: Option<ActuatorInput>,
+    wrench: bool,
+    new_peer: bool,
+}
+
+/// Calls `f` for every valid MAVLink 1/2 frame in one datagram; returns how many there were.
+pub fn for_each_frame(datagram: &[u8], mut f: impl FnMut(MavHeader, MavMessage)) -> usize {
+    // Capacity 0 = one frame's worth (280 bytes); the default would zero 16 KiB per datagram.
+    let mut reader = MavlinkReader::with_capacity(0, datagram);
+    let mut n = 0;
+    loop {
+        match reader.read_any_message::<MavMessage>() {
+            Ok((h, m)) => {
+                n += 1;
+                f(h, m);
+            }
+            // A CRC-valid frame that does not decode (bad enum value): skip it.
+            Err(MessageReadError::Parse(_)) => continue,
+            Err(MessageReadError::Io(_)) => return n,
+        }
+    }
+}
+
+/// The lockstep server (see the module docs).
+pub struct LockstepServer {
+    socket: UdpSocket,
+    sim: Simulation,
+    cfg: LinkConfig,
+    peer: Option<SocketAddr>,
+    counters: Counters,
+    pacer: Pacer,
+    tx: StepDatagrams,
+    rx: Vec<u8>,
+    socket_timeout: Duration,
+    log: Option<TruthLog<Box<dyn Write + Send>>>,
+    warned_wrench: bool,
+}
+
+impl LockstepServer {
+    /// Binds `addr` for `sim`.
+    pub fn bind(addr: SocketAddr, sim: Simulation, cfg: LinkConfig) -> io::Result<Self> {
+        let socket = UdpSocket::bind(addr)?;
+        socket.set_read_timeout(Some(POLL))?;
+        Ok(Self {
+            socket,
+            sim,
+            cfg,
+            peer: None,
+            counters: Counters::default(),
+            pacer: Pacer::new(cfg.speed),
+            tx: StepDatagrams::default(),
+            rx: vec![0; RX_BUFFER],
+            socket_timeout: POLL,
+            log: None,
+            warned_wrench: false,
+        })
+    }
+
+    /// Writes the truth CSV to `out` ([`crate::truth_log`]).
+    pub fn set_log(&mut self, out: Box<dyn Write + Send>) -> io::Result<()> {
+        self.log = Some(TruthLog::new(out)?);
+        Ok(())
+    }
+
+    /// The bound address (the real port when bound to port 0).
+    pub fn local_addr(&self) -> io::Result<SocketAddr> {
+        self.socket.local_addr()
+    }
+
+    pub fn counters(&self) -> Counters {
+        self.counters
+    }
+
+    pub fn simulation(&self) -> &Simulation {
+        &self.sim
+    }
+
+    pub fn peer(&self) -> Option<SocketAddr> {
+        self.peer
+    }
+
+    /// Runs until `stop` is set or `max_time` is reached; flushes the log and returns the
+    /// counters.
+    pub fn run(&mut self, stop: &AtomicBool) -> io::Result<Counters> {
+        let result = self.run_inner(stop);
+        if let Some(log) = &mut self.log {
+            log.flush()?;
+        }
+        result.map(|()| self.counters)
+    }
+
+    fn run_inner(&mut self, stop: &AtomicBool) -> io::Result<()> {
+        self.log_row()?;
+        if !self.wait_for_peer(stop)? {
+            return Ok(());
+        }
+        loop {
+            let t = self.sim.time();
+            if stop.load(Ordering::Relaxed) || self.cfg.max_time.is_some_and(|m| t >= m - 1e-12) {
+                return Ok(());
+            }
+            self.encode_step();
+            self.pacer.wait_for(t);
+            self.send_step();
+            let Some((input, resent)) = self.await_answer(stop)? else { return Ok(()) };
+            self.sim.advance(input);
+            self.counters.steps += 1;
+            self.log_row()?;
+            if resent {
+                self.pacer.reanchor(self.sim.time());
+            }
+        }
+    }
+
+    fn log_row(&mut self) -> io::Result<()> {
+        match &mut self.log {
+            Some(log) => log.row(self.sim.time(), self.sim.state()),
+            None => Ok(()),
+        }
+    }
+
+    /// Polls until some client sends a valid frame; false if stopped first.
+    fn wait_for_peer(&mut self, stop: &AtomicBool) -> io::Result<bool> {
+        while self.peer.is_none() {
+            if stop.load(Ordering::Relaxed) {
+                return Ok(false);
+            }
+            self.set_socket_timeout(POLL)?;
+            if let Some((n, src)) = self.receive()? {
+                // Not an answer: step 0 has not been sent yet.
+                self.classify(n, src, u64::MAX);
+            }
+        }
+        self.pacer.reanchor(self.sim.time());
+        Ok(true)
+    }
+
+    fn encode_step(&mut self) {
+        let m = self.sim.messages();
+        self.tx.clear();
+        if let Some(gps) = m.gps {
+            self.tx.push(&MavMessage::HIL_GPS(gps));
+        }
+        self.tx.push(&MavMessage::HIL_STATE_QUATERNION(m.state));
+        self.tx.push(&MavMessage::ODOMETRY(m.odometry));
+        self.tx.push(&MavMessage::HIL_SENSOR(m.sensor));
+    }
+
+    /// Sends the cached datagrams of the current step to the peer, in one system call where
+    /// possible ([`udp::send_batch`]). Send errors are not fatal: a lost step is resent after
+    /// the timeout.
+    fn send_step(&self) {
+        let Some(peer) = self.peer else { return };
+        let (slices, n) = self.tx.slices();
+        let _ = udp::send_batch(&self.socket, &slices[..n], peer);
+    }
+
+    /// Waits for the current step's answer, resending on timeouts. Returns the input and
+    /// whether a resend happened, or `None` when stopped.
+    fn await_answer(&mut self, stop: &AtomicBool) -> io::Result<Option<(ActuatorInput, bool)>> {
+        let time_usec = self.sim.time_usec();
+        let mut deadline = Instant::now() + self.cfg.timeout;
+        let mut resent = false;
+        loop {
+            if stop.load(Ordering::Relaxed) {
+                return Ok(None);
+            }
+            let now = Instant::now();
+            if now >= deadline {
+                self.send_step();
+                self.counters.resends += 1;
+                resent = true;
+                deadline = now + self.cfg.timeout;
+                continue;
+            }
+            self.set_socket_timeout(deadline - now)?;
+            let Some((n, src)) = self.receive()? else { continue };
+            let r = self.classify(n, src, time_usec);
+            if r.new_peer {
+                // A restarted autopilot: give it the current step now, without catching up.
+                self.pacer.reanchor(self.sim.time());
+                self.send_step();
+                deadline = Instant::now() + self.cfg.timeout;
+            }
+            if let Some(input) = r.answer {
+                if r.wrench && !self.warned_wrench && self.sim.plant().actuator().model == ActuatorModel::Rotors {
+                    self.warned_wrench = true;
+                    eprintln!("sitl: warning: wrench-mode controls on a rotor plant: the rotors get no command");
+                }
+                return Ok(Some((input, resent)));
+            }
+        }
+    }
+
+    /// One datagram, or `None` on a read timeout.
+    fn receive(&mut self) -> io::Result<Option<(usize, SocketAddr)>> {
+        match self.socket.recv_from(&mut self.rx) {
+            Ok(r) => Ok(Some(r)),
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    ErrorKind::WouldBlock
+                        | ErrorKind::TimedOut
+                        | ErrorKind::Interrupted
+                        | ErrorKind::ConnectionRefused
+                        | ErrorKind::ConnectionReset
+                ) =>
+            {
+                Ok(None)
+            }
+            Err(e) => Err(e),
+        }
+    }
+
+    /// Sets the socket's read timeout to `want` (clamped to [1 ms, POLL]) unless it is
+    /// already within 1 ms of it: no system call on the usual path.
+    fn set_socket_timeout(&mut self, want: Duration) -> io::Result<()> {
+        let want = want.clamp(Duration::from_millis(1), POLL);
+        let diff = want.abs_diff(self.socket_timeout);
+        if diff > Duration::from_millis(1) {
+            self.socket.set_read_timeout(Some(want))?;
+            self.socket_timeout = want;
+        }
+        Ok(())
+    }
+
+    /// Parses datagram `rx[..n]` from `src` and updates the peer and the counters.
+    fn classify(&mut self, n: usize, src: SocketAddr, time_usec: u64) -> Received {
+        let mut r = Received::default();
+        let mut peer = self.peer;
+        let counters = &mut self.counters;
+        let frames = for_each_frame(&self.rx[..n], |_, msg| {
+            if peer != Some(src) {
+                if peer.is_none() || matches!(msg, MavMessage::HEARTBEAT(_)) {
+                    peer = Some(src);
+                    r.new_peer = true;
+                } else {
+                    counters.other += 1;
+                    return;
+                }
+            }
+            match msg {
+                MavMessage::HIL_ACTUATOR_CONTROLS(c) if r.answer.is_none() && c.time_usec == time_usec => {
+                    r.answer = Some(controls::decode(&c));
+                    r.wrench = controls::is_wrench(&c);
+                }
+                MavMessage::HIL_ACTUATOR_CONTROLS(_) => counters.stale += 1,
+                _ => counters.other += 1,
+            }
+        });
+        if frames == 0 {
+            self.counters.garbage += 1;
+        }
+        if r.new_peer && self.peer.is_some() {
+            eprintln!("sitl: new peer {src} (was {})", self.peer.map_or_else(String::new, |p| p.to_string()));
+        }
+        self.peer = peer;
+        r
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use mavlink::dialects::common::HEARTBEAT_DATA;
+
+    fn frame(v1: bool) -> Vec<u8> {
+        let mut b = Vec::new();
+        let h = MavHeader { system_id: 1, component_id: 1, sequence: 0 };
+        let m = MavMessage::HEARTBEAT(HEARTBEAT_DATA::default());
+        if v1 {
+            mavlink::write_v1_msg(&mut b, h, &m).unwrap();
+        } else {
+            mavlink::write_v2_msg(&mut b, h, &m).unwrap();
+        }
+        b
+    }
+
+    #[test]
+    fn frames_of_both_versions_parse_and_junk_does_not() {
+        assert_eq!(for_each_frame(&frame(true), |_, _| {}), 1);
+        assert_eq!(for_each_frame(&frame(false), |_, _| {}), 1);
+        let both = [frame(true), frame(false)].concat();
+        assert_eq!(for_each_frame(&both, |_, _| {}), 2);
+        let f = frame(false);
+        assert_eq!(for_each_frame(&f[..f.len() - 1], |_, _| {}), 0);
+        assert_eq!(for_each_frame(&[0xFD, 0xFF, 0, 0, 0], |_, _| {}), 0);
+        assert_eq!(for_each_frame(&[], |_, _| {}), 0);
+    }
+
+    #[test]
+    fn step_datagrams_are_split_per_message() {
+        let mut d = StepDatagrams::default();
+        d.push(&MavMessage::HEARTBEAT(HEARTBEAT_DATA::default()));
+        d.push(&MavMessage::HEARTBEAT(HEARTBEAT_DATA::default()));
+        let (parts, n) = d.slices();
+        assert_eq!(n, 2);
+        assert_eq!(parts[0].len() + parts[1].len(), d.bytes.len());
+        assert_eq!(for_each_frame(parts[1], |h, _| assert_eq!(h.sequence, 1)), 1);
+    }
+
+    #[test]
+    fn counters_print_on_one_line() {
+        let c = Counters { steps: 5, resends: 1, stale: 2, garbage: 3, other: 4 };
+        assert_eq!(c.to_string(), "steps=5 resends=1 stale=2 garbage=3 other=4");
+    }
+}

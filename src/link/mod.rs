@@ -1,0 +1,6 @@
+//! MAVLink I/O. [`frame`]: one datagram = one parse; [`sim`]: the HIL lockstep client that flies
+//! a plant speaking PX4's simulator interface; [`gcs`]: the ground-station links.
+
+pub mod frame;
+pub mod gcs;
+pub mod sim;

@@ -1,0 +1,166 @@
+//! The autopilot process: one thread, synchronous on the arrival of each HIL step. Between
+//! steps (and while the plant is silent) it serves the ground-station links, which never block.
+
+use crate::estimator::ground_truth::GroundTruth;
+use crate::estimator::StateEstimator;
+use crate::flight::plan::Plan;
+use crate::flight::Phase;
+use crate::geo::Home;
+use crate::link::gcs::GcsLink;
+use crate::link::sim::{SimEvent, SimLink};
+use crate::params::ParamStore;
+use crate::pilot::{ActuatorCommand, Pilot};
+use mavlink::dialects::common::*;
+use std::io::Write;
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// What the autopilot process needs.
+pub struct RunOptions {
+    /// The plant's HIL endpoint (default 127.0.0.1:4560 + instance).
+    pub plant: SocketAddr,
+    pub instance: u16,
+    pub params: ParamStore,
+    pub plan: Plan,
+    pub home: Home,
+    /// CSV of the autopilot's measured state and commands at every step.
+    pub log: Option<PathBuf>,
+    /// Stop after this much simulated time.
+    pub max_time: Option<f64>,
+}
+
+/// PX4 custom_mode for a flight phase (main << 16 | sub << 24).
+pub fn px4_custom_mode(phase: &Phase) -> u32 {
+    let (main, sub) = match phase {
+        Phase::Disarmed | Phase::Idle | Phase::Hold { .. } => (4, 3), // AUTO.LOITER
+        Phase::Takeoff { .. } => (4, 2),
+        Phase::Land { .. } => (4, 6),
+        Phase::Follow { .. } => (6, 0), // OFFBOARD
+    };
+    (main << 16) | (sub << 24)
+}
+
+fn heartbeat(pilot: &Pilot) -> MavMessage {
+    let armed = !matches!(pilot.phase(), Phase::Disarmed);
+    let mut base = MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | MavModeFlag::MAV_MODE_FLAG_HIL_ENABLED;
+    if armed {
+        base |= MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED;
+    }
+    MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+        custom_mode: px4_custom_mode(&pilot.phase()),
+        mavtype: MavType::MAV_TYPE_QUADROTOR,
+        autopilot: MavAutopilot::MAV_AUTOPILOT_PX4,
+        base_mode: base,
+        system_status: if armed { MavState::MAV_STATE_ACTIVE } else { MavState::MAV_STATE_STANDBY },
+        mavlink_version: 3,
+    })
+}
+
+/// Runs until `stop` is set, `max_time` of simulated time has passed, or `plant_gone` says the
+/// plant process (when we started it) has exited.
+pub fn run(opts: RunOptions, stop: Arc<AtomicBool>, mut plant_gone: impl FnMut() -> bool) -> anyhow::Result<()> {
+    let mut sim = SimLink::connect(opts.plant)?;
+    let mut gcs = GcsLink::bind(opts.instance, 1)?;
+    let mut estimator = GroundTruth::new(opts.home);
+    let mut pilot = Pilot::new(opts.params, opts.plan);
+    let mut log = match &opts.log {
+        Some(p) => Some(std::io::BufWriter::new(std::fs::File::create(p)?)),
+        None => None,
+    };
+    if let Some(l) = log.as_mut() {
+        writeln!(l, "t,x,y,z,vx,vy,vz,phi,theta,psi,p,q,r,thrust,tau_p,tau_q,tau_r,p_d,q_d,r_d")?;
+    }
+    let addrs: Vec<String> = gcs.local_addrs().iter().map(|a| a.to_string()).collect();
+    println!(
+        "autopilot: simulator {} (from {}), GCS links {} -> udp 127.0.0.1:14550 and 127.0.0.1:{}",
+        opts.plant,
+        sim.local_addr()?,
+        addrs.join(", "),
+        14540 + opts.instance.min(9)
+    );
+    let mut last_gcs_poll = Instant::now();
+    let mut last_wall_heartbeat = Instant::now() - Duration::from_secs(2);
+    let mut next_sim_heartbeat: u64 = 0;
+    let mut sim_time_usec: u64 = 0;
+    while !stop.load(Ordering::Relaxed) {
+        match sim.poll(&mut estimator, Duration::from_millis(5)) {
+            SimEvent::Step { time_usec } => {
+                sim_time_usec = time_usec;
+                let cmd = match estimator.estimate(time_usec) {
+                    Some(m) => pilot.step(time_usec, &m),
+                    None => ActuatorCommand::Off,
+                };
+                sim.answer(time_usec, &cmd);
+                if let (Some(l), Some(m)) = (log.as_mut(), pilot.last_measurement) {
+                    let o = pilot.last_output.unwrap_or_default();
+                    let t = time_usec as f64 * 1e-6;
+                    let v = [m.position, m.velocity, m.euler, m.rates];
+                    let mut row = t.to_string();
+                    for x in v
+                        .iter()
+                        .flat_map(|v| v.iter())
+                        .chain(std::iter::once(&o.thrust))
+                        .chain(o.torque.iter())
+                        .chain(o.rate_command.iter())
+                    {
+                        row.push(',');
+                        row.push_str(&x.to_string());
+                    }
+                    writeln!(l, "{row}")?;
+                }
+                if time_usec >= next_sim_heartbeat {
+                    next_sim_heartbeat = time_usec + 1_000_000;
+                    gcs.broadcast(&heartbeat(&pilot));
+                }
+                if opts.max_time.is_some_and(|m| time_usec as f64 * 1e-6 >= m) {
+                    break;
+                }
+            }
+            SimEvent::Reset { time_usec } => {
+                eprintln!(
+                    "autopilot: simulator restarted (time {time_usec} us < {sim_time_usec} us); resuming the flight"
+                );
+                gcs.status_text(MavSeverity::MAV_SEVERITY_WARNING, "Simulator restarted, resuming");
+                pilot.simulator_reset();
+                estimator.reset();
+                next_sim_heartbeat = 0;
+                sim_time_usec = 0;
+            }
+            SimEvent::LinkLost => {
+                eprintln!("autopilot: lost link to the simulator at t = {:.3} s", sim_time_usec as f64 * 1e-6);
+                gcs.status_text(MavSeverity::MAV_SEVERITY_CRITICAL, "Simulator link lost");
+            }
+            SimEvent::LinkRegained => {
+                eprintln!("autopilot: simulator link regained");
+                gcs.status_text(MavSeverity::MAV_SEVERITY_INFO, "Simulator link regained");
+            }
+            SimEvent::Idle => {}
+        }
+        let now = Instant::now();
+        if sim.is_lost() && plant_gone() {
+            eprintln!("autopilot: the plant process has exited");
+            break;
+        }
+        if sim.is_lost() && now - last_wall_heartbeat >= Duration::from_secs(1) {
+            // Without a plant, simulated time stands still: keep the GCS link alive on wall time.
+            last_wall_heartbeat = now;
+            gcs.broadcast(&heartbeat(&pilot));
+        }
+        if now - last_gcs_poll >= Duration::from_millis(2) {
+            last_gcs_poll = now;
+            let _ = gcs.poll();
+        }
+    }
+    if let Some(l) = log.as_mut() {
+        l.flush()?;
+    }
+    let c = sim.counters;
+    eprintln!(
+        "autopilot: stopped; steps {}, duplicate steps {}, malformed sim datagrams {}, foreign {}, simulator resets {}, malformed GCS datagrams {}",
+        c.steps, c.duplicates, c.malformed, c.foreign, c.resets, gcs.counters.malformed
+    );
+    Ok(())
+}

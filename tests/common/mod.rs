@@ -1,0 +1,87 @@
+//! Helpers for tests that start the real processes.
+
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+pub fn autopilot_bin() -> PathBuf {
+    PathBuf::from(env!("CARGO_BIN_EXE_autopilot"))
+}
+
+/// The plant binary, built beside the autopilot by `cargo test --workspace`.
+pub fn sitl_bin() -> PathBuf {
+    let p = autopilot_bin().with_file_name("sitl");
+    assert!(p.exists(), "{} missing: run `cargo build --workspace` (scripts/test.sh does)", p.display());
+    p
+}
+
+pub fn repo() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// A fresh scratch directory for one test.
+pub fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("autopilot-test-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Runs `autopilot sim ...` to completion (it stops by itself at --max-time), killing it after
+/// `limit`. Returns (stdout, stderr).
+pub fn run_sim_in(dir: &Path, limit: Duration, args: &[&str]) -> (String, String) {
+    let (o, e) = (dir.join("sim.stdout"), dir.join("sim.stderr"));
+    let mut child = Command::new(autopilot_bin())
+        .arg("sim")
+        .args(["--sitl-bin", sitl_bin().to_str().unwrap()])
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(std::fs::File::create(&o).unwrap())
+        .stderr(std::fs::File::create(&e).unwrap())
+        .spawn()
+        .expect("autopilot runs");
+    let start = Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        if start.elapsed() > limit {
+            terminate(&child);
+            std::thread::sleep(Duration::from_secs(3));
+            let _ = child.kill();
+            panic!(
+                "autopilot sim {args:?} did not finish within {limit:?}: {}",
+                std::fs::read_to_string(&e).unwrap_or_default()
+            );
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let (out, err) = (std::fs::read_to_string(&o).unwrap_or_default(), std::fs::read_to_string(&e).unwrap_or_default());
+    assert!(status.success(), "autopilot sim failed ({status}): {err}\n{out}");
+    (out, err)
+}
+
+pub fn spawn(bin: &Path, args: &[&str]) -> Child {
+    Command::new(bin)
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn")
+}
+
+/// Rows of a CSV log with a header line; every field parsed as f64.
+pub fn read_csv(path: &Path) -> Vec<Vec<f64>> {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    text.lines().skip(1).filter(|l| !l.is_empty()).map(|l| l.split(',').map(|f| f.parse().unwrap()).collect()).collect()
+}
+
+/// Sends SIGTERM.
+pub fn terminate(child: &Child) {
+    unsafe {
+        libc::kill(child.id() as libc::pid_t, libc::SIGTERM);
+    }
+}
