@@ -6,6 +6,7 @@ use autopilot::experiment::Variant;
 use autopilot::flight::plan::Plan;
 use autopilot::flight::Action;
 use autopilot::geo::Home;
+use autopilot::link::personality::Personality;
 use autopilot::params::{self, ParamStore};
 use autopilot::{launcher, runtime};
 use clap::{Parser, Subcommand};
@@ -45,6 +46,12 @@ struct VehicleArgs {
     /// Stop after this much simulated time (s).
     #[arg(long, value_name = "S")]
     max_time: Option<f64>,
+    /// Identity on the GCS links: px4 (default) or ardupilot (ArduCopter modes and encodings).
+    #[arg(long, default_value = "px4")]
+    personality: String,
+    /// Where MAV_CMD_PREFLIGHT_STORAGE saves the parameters (atomically).
+    #[arg(long, value_name = "FILE", default_value = "autopilot.params")]
+    params_save: PathBuf,
 }
 
 #[derive(Subcommand)]
@@ -141,6 +148,9 @@ fn run_options(v: &VehicleArgs, plant: std::net::SocketAddr) -> anyhow::Result<r
         home: Home::default(),
         log: v.log.clone(),
         max_time: v.max_time,
+        personality: Personality::parse(&v.personality)
+            .ok_or_else(|| anyhow::anyhow!("--personality {}: use px4 or ardupilot", v.personality))?,
+        params_file: v.params_save.clone(),
     })
 }
 

@@ -1,11 +1,13 @@
 //! The autopilot's core, independent of any socket: each lockstep step it takes the simulated
-//! time and the measured state and returns the actuator command. Flight phase → reference →
+//! time and the measured state and returns the actuator command. Flight phase → command →
 //! cascade (outer loop every `POS_LOOP_HZ`, rate loop every step) → mixer.
 
+use crate::control::cascade::Outer;
 use crate::control::mixer::Mixer;
-use crate::control::{cascade::Outer, Cascade, CascadeOutput, CascadeState, Measurement, V3};
+use crate::control::rate::{RateInput, RateLaw};
+use crate::control::{Cascade, CascadeOutput, CascadeState, Measurement, V3};
 use crate::flight::plan::Plan;
-use crate::flight::{Action, Flight, FlightLimits, Phase};
+use crate::flight::{Action, Command, Flight, FlightLimits, Mode, Phase};
 use crate::params::ParamStore;
 use crate::tuning::control_config;
 
@@ -26,6 +28,10 @@ impl ActuatorCommand {
     }
 }
 
+/// Parameters that the running loop cannot take while armed (the plant's rate and the
+/// actuator encoding are fixed for a flight).
+const FIXED_WHILE_ARMED: [&str; 3] = ["RATE_LOOP_HZ", "HIL_ACT_MODE", "POS_LOOP_HZ"];
+
 /// The vehicle: parameters, flight state machine, controllers.
 pub struct Pilot {
     params: ParamStore,
@@ -42,22 +48,29 @@ pub struct Pilot {
     pub last_output: Option<CascadeOutput>,
 }
 
-/// Landed: near the ground and nearly still.
-fn landed(m: &Measurement) -> bool {
-    m.position.z < 0.05 && m.velocity.norm() < 0.3
+fn limits_of(p: &ParamStore) -> FlightLimits {
+    FlightLimits {
+        takeoff_speed: p.get("MPC_TKO_SPEED"),
+        land_speed: p.get("MPC_LAND_SPEED"),
+        cruise_speed: p.get("MPC_XY_CRUISE"),
+        accel: p.get("MPC_ACC_HOR"),
+        rtl_altitude: p.get("RTL_RETURN_ALT"),
+        setpoint_timeout: p.get("COM_OF_LOSS_T"),
+        hold_before_land: p.get("COM_OBL_LAND_T"),
+    }
+}
+
+fn mixer_of(p: &ParamStore) -> Mixer {
+    Mixer { arm_length: p.get("MIX_ARM_LEN"), max_thrust: p.get("MIX_THR_MAX"), yaw_moment_ratio: p.get("MIX_YAW_KM") }
 }
 
 impl Pilot {
     pub fn new(params: ParamStore, plan: Plan) -> Self {
-        let cascade = Cascade::new(control_config(&params));
-        let mixer = mixer_of(&params);
-        let limits =
-            FlightLimits { takeoff_speed: params.get("MPC_TKO_SPEED"), land_speed: params.get("MPC_LAND_SPEED") };
         Self {
+            cascade: Cascade::new(control_config(&params)),
+            mixer: mixer_of(&params),
+            flight: Flight::new(limits_of(&params)),
             params,
-            cascade,
-            mixer,
-            flight: Flight::new(limits),
             plan,
             control: None,
             held_outer: None,
@@ -76,11 +89,63 @@ impl Pilot {
         self.flight.phase
     }
 
+    pub fn mode(&self) -> Mode {
+        self.flight.mode()
+    }
+
+    pub fn armed(&self) -> bool {
+        self.flight.armed()
+    }
+
+    pub fn flying(&self) -> bool {
+        self.flight.flying()
+    }
+
+    /// Simulated time of the last step, s.
+    pub fn time(&self) -> f64 {
+        self.last_time_usec.unwrap_or(0) as f64 * 1e-6
+    }
+
+    /// True once a state measurement has arrived (a pre-arm check).
+    pub fn has_state(&self) -> bool {
+        self.last_measurement.is_some()
+    }
+
+    /// The rate law's effective estimates at the last step (telemetry).
+    pub fn estimates(&self) -> Option<crate::control::rate::Estimates> {
+        let (s, m, o) = (self.control?, self.last_measurement?, self.last_output?);
+        Some(self.cascade.estimates(&s, &m.rates, &o.rate_command))
+    }
+
     /// Applies an action now (from a plan or a ground station).
     pub fn apply(&mut self, action: &Action) -> Result<(), &'static str> {
         let m = self.last_measurement.unwrap_or_default();
-        let t = self.last_time_usec.unwrap_or(0) as f64 * 1e-6;
-        self.flight.apply(action, t, &m)
+        self.flight.apply(action, self.time(), &m)
+    }
+
+    /// Checks and sets a parameter, applying it to the running controllers. A change of the rate
+    /// controller in flight hands over bumplessly (the new law starts from the last torque).
+    pub fn set_param(&mut self, name: &str, value: f64) -> Result<f64, String> {
+        let (_, q) = ParamStore::check(name, value, None).map_err(|e| e.to_string())?;
+        if self.armed() && FIXED_WHILE_ARMED.contains(&name) && q != self.params.get(name) {
+            return Err(format!("{name} cannot change while armed"));
+        }
+        let old_kind = self.cascade.config.rate_kind;
+        let mut next = self.params.clone();
+        next.set(name, q).map_err(|e| e.to_string())?;
+        let config = control_config(&next);
+        self.params = next;
+        self.mixer = mixer_of(&self.params);
+        self.flight.limits = limits_of(&self.params);
+        let new_cascade = Cascade::new(config);
+        if let (Some(state), Some(m), Some(o)) = (self.control.as_mut(), self.last_measurement, self.last_output) {
+            if new_cascade.config.rate_kind != old_kind {
+                let input = RateInput { rates: m.rates, command: o.rate_command };
+                state.rate = new_cascade.rate.bumpless_state(&input, &o.torque);
+            }
+        }
+        self.cascade = new_cascade;
+        Ok(q)
     }
 
     /// The simulator restarted (its time went backwards): controllers start afresh, the flight
@@ -89,9 +154,7 @@ impl Pilot {
         self.control = None;
         self.held_outer = None;
         self.last_time_usec = None;
-        if let Phase::Takeoff { target, yaw } | Phase::Hold { target, yaw } = self.flight.phase {
-            self.flight.phase = Phase::Hold { target, yaw };
-        }
+        self.flight.rebase();
     }
 
     /// One lockstep step at `time_usec` with the state `m`.
@@ -108,16 +171,24 @@ impl Pilot {
                 eprintln!("autopilot: plan step {a:?} at t = {t:.3} s refused: {why}");
             }
         }
-        let out = self.flight.update(t, m, landed(m));
-        let Some(reference) = out.reference else {
-            self.control = None;
-            self.held_outer = None;
-            self.last_output = None;
-            return ActuatorCommand::Off;
+        let (reference, attitude) = match self.flight.update(t, m) {
+            Command::Off => {
+                self.control = None;
+                self.held_outer = None;
+                self.last_output = None;
+                return ActuatorCommand::Off;
+            }
+            Command::Track(r) => (r, None),
+            Command::Attitude { euler, thrust } => {
+                (crate::control::Reference::hold(m.position, euler.z), Some((euler, thrust)))
+            }
         };
         let state = self.control.get_or_insert_with(|| self.cascade.initial_state(&reference, m));
         let divider = (self.params.get("RATE_LOOP_HZ") / self.params.get("POS_LOOP_HZ")).round().max(1.0) as u64;
-        if self.held_outer.is_none() || self.steps_since_outer + 1 >= divider {
+        if let Some((euler, thrust)) = attitude {
+            self.held_outer =
+                Some(Outer { virtual_control: V3::zeros(), thrust, attitude_command: euler, yaw_rate: 0.0 });
+        } else if self.held_outer.is_none() || self.steps_since_outer + 1 >= divider {
             self.held_outer = Some(self.cascade.outer_sample(&reference, m));
             self.steps_since_outer = 0;
         } else {
@@ -133,8 +204,47 @@ impl Pilot {
             ActuatorCommand::Motors([motors[0], motors[1], motors[2], motors[3]])
         }
     }
+
+    /// Sets where home is (paper frame).
+    pub fn set_home(&mut self, home: V3) {
+        self.flight.home = home;
+    }
 }
 
-fn mixer_of(p: &ParamStore) -> Mixer {
-    Mixer { arm_length: p.get("MIX_ARM_LEN"), max_thrust: p.get("MIX_THR_MAX"), yaw_moment_ratio: p.get("MIX_YAW_KM") }
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::rate::RateKind;
+
+    #[test]
+    fn switching_the_rate_controller_in_flight_keeps_the_torque() {
+        let mut p = Pilot::new(ParamStore::default(), Plan::default());
+        let m = Measurement { position: V3::new(0.0, 0.0, 5.0), rates: V3::new(0.1, -0.2, 0.05), ..Default::default() };
+        p.step(0, &m);
+        p.apply(&Action::Arm).unwrap();
+        p.flight.phase = Phase::Hold { target: V3::new(1.0, 0.0, 5.0), yaw: 0.0 };
+        for k in 1..50 {
+            p.step(k * 1000, &m);
+        }
+        let before = p.last_output.unwrap().torque;
+        for kind in [RateKind::Pid, RateKind::NewScheme, RateKind::Ecaa] {
+            p.set_param("RATE_CTRL", kind.index() as f64).unwrap();
+            // Same input, new law: the first torque equals the last one.
+            let state = p.control.unwrap();
+            let o = p.last_output.unwrap();
+            let input = RateInput { rates: m.rates, command: o.rate_command };
+            let (tau, _) = p.cascade.rate.evaluate(&state.rate, &input);
+            assert!((tau - before).norm() < 1e-9 * (1.0 + before.norm()), "{kind:?}: {tau} vs {before}");
+        }
+    }
+
+    #[test]
+    fn the_loop_rate_cannot_change_while_armed() {
+        let mut p = Pilot::new(ParamStore::default(), Plan::default());
+        p.step(0, &Measurement::default());
+        p.apply(&Action::Arm).unwrap();
+        assert!(p.set_param("RATE_LOOP_HZ", 2000.0).is_err());
+        assert_eq!(p.params().get("RATE_LOOP_HZ"), 1000.0);
+        assert!(p.set_param("AC_K1_P", 30.0).is_ok());
+    }
 }

@@ -4,10 +4,12 @@
 use crate::estimator::ground_truth::GroundTruth;
 use crate::estimator::StateEstimator;
 use crate::flight::plan::Plan;
-use crate::flight::Phase;
 use crate::geo::Home;
 use crate::link::gcs::GcsLink;
+use crate::link::ground::GroundStation;
+use crate::link::personality::Personality;
 use crate::link::sim::{SimEvent, SimLink};
+use crate::link::telemetry;
 use crate::params::ParamStore;
 use crate::pilot::{ActuatorCommand, Pilot};
 use mavlink::dialects::common::*;
@@ -30,33 +32,9 @@ pub struct RunOptions {
     pub log: Option<PathBuf>,
     /// Stop after this much simulated time.
     pub max_time: Option<f64>,
-}
-
-/// PX4 custom_mode for a flight phase (main << 16 | sub << 24).
-pub fn px4_custom_mode(phase: &Phase) -> u32 {
-    let (main, sub) = match phase {
-        Phase::Disarmed | Phase::Idle | Phase::Hold { .. } => (4, 3), // AUTO.LOITER
-        Phase::Takeoff { .. } => (4, 2),
-        Phase::Land { .. } => (4, 6),
-        Phase::Follow { .. } => (6, 0), // OFFBOARD
-    };
-    (main << 16) | (sub << 24)
-}
-
-fn heartbeat(pilot: &Pilot) -> MavMessage {
-    let armed = !matches!(pilot.phase(), Phase::Disarmed);
-    let mut base = MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | MavModeFlag::MAV_MODE_FLAG_HIL_ENABLED;
-    if armed {
-        base |= MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED;
-    }
-    MavMessage::HEARTBEAT(HEARTBEAT_DATA {
-        custom_mode: px4_custom_mode(&pilot.phase()),
-        mavtype: MavType::MAV_TYPE_QUADROTOR,
-        autopilot: MavAutopilot::MAV_AUTOPILOT_PX4,
-        base_mode: base,
-        system_status: if armed { MavState::MAV_STATE_ACTIVE } else { MavState::MAV_STATE_STANDBY },
-        mavlink_version: 3,
-    })
+    pub personality: Personality,
+    /// Where MAV_CMD_PREFLIGHT_STORAGE saves the parameters.
+    pub params_file: PathBuf,
 }
 
 /// Runs until `stop` is set, `max_time` of simulated time has passed, or `plant_gone` says the
@@ -66,6 +44,7 @@ pub fn run(opts: RunOptions, stop: Arc<AtomicBool>, mut plant_gone: impl FnMut()
     let mut gcs = GcsLink::bind(opts.instance, 1)?;
     let mut estimator = GroundTruth::new(opts.home);
     let mut pilot = Pilot::new(opts.params, opts.plan);
+    let mut ground = GroundStation::new(opts.personality, opts.home, opts.params_file.clone());
     let mut log = match &opts.log {
         Some(p) => Some(std::io::BufWriter::new(std::fs::File::create(p)?)),
         None => None,
@@ -83,7 +62,6 @@ pub fn run(opts: RunOptions, stop: Arc<AtomicBool>, mut plant_gone: impl FnMut()
     );
     let mut last_gcs_poll = Instant::now();
     let mut last_wall_heartbeat = Instant::now() - Duration::from_secs(2);
-    let mut next_sim_heartbeat: u64 = 0;
     let mut sim_time_usec: u64 = 0;
     while !stop.load(Ordering::Relaxed) {
         match sim.poll(&mut estimator, Duration::from_millis(5)) {
@@ -111,9 +89,10 @@ pub fn run(opts: RunOptions, stop: Arc<AtomicBool>, mut plant_gone: impl FnMut()
                     }
                     writeln!(l, "{row}")?;
                 }
-                if time_usec >= next_sim_heartbeat {
-                    next_sim_heartbeat = time_usec + 1_000_000;
-                    gcs.broadcast(&heartbeat(&pilot));
+                for id in ground.telemetry.due(time_usec) {
+                    if let Some(m) = telemetry::build(id, &pilot, &ground.home, ground.personality) {
+                        gcs.broadcast(&m);
+                    }
                 }
                 if opts.max_time.is_some_and(|m| time_usec as f64 * 1e-6 >= m) {
                     break;
@@ -126,7 +105,7 @@ pub fn run(opts: RunOptions, stop: Arc<AtomicBool>, mut plant_gone: impl FnMut()
                 gcs.status_text(MavSeverity::MAV_SEVERITY_WARNING, "Simulator restarted, resuming");
                 pilot.simulator_reset();
                 estimator.reset();
-                next_sim_heartbeat = 0;
+                ground.telemetry.rebase();
                 sim_time_usec = 0;
             }
             SimEvent::LinkLost => {
@@ -147,11 +126,16 @@ pub fn run(opts: RunOptions, stop: Arc<AtomicBool>, mut plant_gone: impl FnMut()
         if sim.is_lost() && now - last_wall_heartbeat >= Duration::from_secs(1) {
             // Without a plant, simulated time stands still: keep the GCS link alive on wall time.
             last_wall_heartbeat = now;
-            gcs.broadcast(&heartbeat(&pilot));
+            gcs.broadcast(&telemetry::heartbeat(&pilot, ground.personality));
         }
-        if now - last_gcs_poll >= Duration::from_millis(2) {
+        if now - last_gcs_poll >= Duration::from_millis(1) {
             last_gcs_poll = now;
-            let _ = gcs.poll();
+            for inc in gcs.poll() {
+                ground.handle(&mut gcs, &mut pilot, inc);
+            }
+            if std::mem::take(&mut ground.heartbeat_now) {
+                gcs.broadcast(&telemetry::heartbeat(&pilot, ground.personality));
+            }
         }
     }
     if let Some(l) = log.as_mut() {

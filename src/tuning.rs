@@ -81,6 +81,7 @@ pub fn control_config(s: &ParamStore) -> ControlConfig {
     c.model.mass = s.get("VEH_MASS");
     c.model.drag = s.get("VEH_DRAG");
     c.model.gravity = s.get("VEH_GRAVITY");
+    c.max_tilt = Some(s.get("MPC_TILTMAX_AIR").to_radians());
     c
 }
 
@@ -155,6 +156,7 @@ mod tests {
                 RateKind::Ecaa => expect.new_scheme = got.new_scheme,
                 _ => expect.ecaa = got.ecaa,
             }
+            expect.max_tilt = got.max_tilt; // a flying limit, not part of the paper
             assert_eq!(got, expect, "{file}");
         }
     }

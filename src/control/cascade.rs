@@ -5,7 +5,7 @@ use super::config::ControlConfig;
 use super::frames::Attitude;
 use super::position::virtual_control;
 use super::rate::{RateController, RateInput, RateLaw, RateState};
-use super::thrust::{thrust_and_attitude, DragVelocity};
+use super::thrust::{thrust_and_attitude, DragVelocity, ThrustLimits};
 use super::trajectory::Reference;
 use super::V3;
 
@@ -83,7 +83,8 @@ impl Cascade {
             DragVelocity::Actual => m.velocity,
             DragVelocity::Desired => reference.velocity,
         };
-        let ta = thrust_and_attitude(&c.model, c.thrust, &u, &drag_v, reference.yaw, att, c.min_thrust);
+        let limits = ThrustLimits { min_thrust: c.min_thrust, max_tilt: c.max_tilt };
+        let ta = thrust_and_attitude(&c.model, c.thrust, &u, &drag_v, reference.yaw, att, &limits);
         Outer {
             virtual_control: u,
             thrust: ta.thrust,

@@ -18,6 +18,9 @@ pub struct ControlConfig {
     pub thrust: ThrustMode,
     /// Lower clamp on u, N (`None`: the paper's unclamped thrust).
     pub min_thrust: Option<f64>,
+    /// Largest tilt the outer loop may ask for, rad (`None`: the paper's unlimited loop). The
+    /// horizontal part of A is scaled down to fit; a safety limit for flying, not in the paper.
+    pub max_tilt: Option<f64>,
     /// K_η, T_f, feed-forward of the attitude → rate conversion.
     pub attitude: AttitudeGains,
     /// Which rate law flies.

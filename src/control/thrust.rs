@@ -42,6 +42,15 @@ pub enum ThrustMode {
     Norm,
 }
 
+/// Optional limits on the extraction (none in the paper).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ThrustLimits {
+    /// Lower clamp on u, N.
+    pub min_thrust: Option<f64>,
+    /// Largest tilt, rad: the horizontal part of A is scaled down to fit.
+    pub max_tilt: Option<f64>,
+}
+
 /// Output of the thrust/attitude extraction.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ThrustAttitude {
@@ -65,10 +74,20 @@ pub fn thrust_and_attitude(
     drag_velocity: &V3,
     yaw_d: f64,
     attitude: &Attitude,
-    min_thrust: Option<f64>,
+    limits: &ThrustLimits,
 ) -> ThrustAttitude {
+    let ThrustLimits { min_thrust, max_tilt } = *limits;
     let mut a = u_virtual + drag_velocity * (model.drag / model.mass);
     a.z += model.gravity;
+    if let Some(tilt) = max_tilt {
+        let horizontal = (a.x * a.x + a.y * a.y).sqrt();
+        let limit = a.z.max(0.1 * model.gravity) * tilt.tan();
+        if horizontal > limit {
+            a.x *= limit / horizontal;
+            a.y *= limit / horizontal;
+        }
+        a.z = a.z.max(0.1 * model.gravity);
+    }
     let norm = a.norm();
     let (s, c) = yaw_d.sin_cos();
     let pitch = (a.x * c + a.y * s).atan2(a.z); // (20)
@@ -93,14 +112,22 @@ mod tests {
         let model = VehicleModel::default();
         for (u, yaw) in [(V3::new(1.0, -2.0, 0.5), 0.3), (V3::new(-3.0, 0.4, -2.0), -2.5), (V3::zeros(), 1.0)] {
             let v = V3::new(0.5, -0.2, 0.1);
-            let ta = thrust_and_attitude(&model, ThrustMode::Norm, &u, &v, yaw, &Attitude::new(&V3::zeros()), None);
+            let ta = thrust_and_attitude(
+                &model,
+                ThrustMode::Norm,
+                &u,
+                &v,
+                yaw,
+                &Attitude::new(&V3::zeros()),
+                &ThrustLimits::default(),
+            );
             let b3 = Attitude::new(&V3::new(ta.roll, ta.pitch, yaw)).body_z();
             let mut a = u + v * (model.drag / model.mass);
             a.z += model.gravity;
             assert!((b3 * ta.thrust / model.mass - a).norm() < 1e-12);
             // With the attitude tracked, the projection (18) equals the norm (15).
             let att = Attitude::new(&V3::new(ta.roll, ta.pitch, yaw));
-            let proj = thrust_and_attitude(&model, ThrustMode::Projection, &u, &v, yaw, &att, None);
+            let proj = thrust_and_attitude(&model, ThrustMode::Projection, &u, &v, yaw, &att, &ThrustLimits::default());
             assert!((proj.thrust - ta.thrust).abs() < 1e-12);
         }
     }

@@ -100,7 +100,7 @@ pub fn initial_state(spec: &RunSpec) -> PlantState {
                 &r0.velocity,
                 r0.yaw,
                 &Attitude::new(&V3::zeros()),
-                None,
+                &Default::default(),
             );
             PlantState {
                 position: r0.position,

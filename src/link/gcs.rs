@@ -2,7 +2,7 @@
 //! another to 127.0.0.1:14540 (API/offboard, 14540 + instance), and each answers every peer
 //! that talks to it: a peer table, not one remembered address.
 
-use super::frame::{encode_into, parse_datagram};
+use super::frame::{encode_into, encode_raw_command_ack, parse_datagram, UnknownCommand};
 use mavlink::dialects::common::*;
 use mavlink::MavHeader;
 use std::net::{Ipv4Addr, SocketAddr, SocketAddrV4, UdpSocket};
@@ -25,13 +25,20 @@ impl Channel {
     }
 }
 
+/// What arrived: a decoded message, or a command the dialect does not know.
+#[derive(Debug)]
+pub enum Payload {
+    Message(MavMessage),
+    UnknownCommand(UnknownCommand),
+}
+
 /// A received frame and the channel/peer it came from.
 #[derive(Debug)]
 pub struct Incoming {
     pub channel: usize,
     pub from: SocketAddr,
     pub header: MavHeader,
-    pub message: MavMessage,
+    pub payload: Payload,
 }
 
 /// Counters of the GCS links.
@@ -106,6 +113,18 @@ impl GcsLink {
         }
     }
 
+    /// A COMMAND_ACK for a raw command id (one the dialect has no enum value for).
+    pub fn send_raw_ack(&mut self, channel: usize, to: SocketAddr, command: u16, result: u8, target: (u8, u8)) {
+        let h = self.header;
+        self.header.sequence = self.header.sequence.wrapping_add(1);
+        let bytes = encode_raw_command_ack(h, command, result, target.0, target.1);
+        if let Some(c) = self.channels.get(channel) {
+            if c.socket.send_to(&bytes, to).is_ok() {
+                self.counters.sent += 1;
+            }
+        }
+    }
+
     /// A STATUSTEXT to everyone (text cut to 50 bytes).
     pub fn status_text(&mut self, severity: MavSeverity, text: &str) {
         let mut bytes = [0u8; 50];
@@ -133,7 +152,11 @@ impl GcsLink {
                 }
                 for (header, message) in d.frames {
                     self.counters.received += 1;
-                    out.push(Incoming { channel: i, from, header, message });
+                    out.push(Incoming { channel: i, from, header, payload: Payload::Message(message) });
+                }
+                for u in d.unknown_commands {
+                    self.counters.received += 1;
+                    out.push(Incoming { channel: i, from, header: u.header, payload: Payload::UnknownCommand(u) });
                 }
             }
         }

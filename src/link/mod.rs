@@ -3,4 +3,7 @@
 
 pub mod frame;
 pub mod gcs;
+pub mod ground;
+pub mod personality;
 pub mod sim;
+pub mod telemetry;

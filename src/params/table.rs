@@ -136,4 +136,11 @@ pub static DEFINITIONS: &[ParamDef] = &[
     p("MPC_TKO_SPEED", F, 1.0, 0.1, 10.0, "m/s", "Take-off climb speed"),
     p("MPC_LAND_SPEED", F, 0.7, 0.1, 10.0, "m/s", "Landing descent speed"),
     p("MIS_TAKEOFF_ALT", F, 2.5, 0.1, 1000.0, "m", "Default take-off altitude"),
+    p("MPC_XY_CRUISE", F, 5.0, 0.1, 20.0, "m/s", "Cruise speed of automatic moves (goto, reposition, return)"),
+    p("MPC_ACC_HOR", F, 1.5, 0.1, 10.0, "m/s^2", "Acceleration of automatic moves"),
+    p("MPC_TILTMAX_AIR", F, 35.0, 5.0, 89.0, "deg", "Largest tilt the position loop may command"),
+    p("RTL_RETURN_ALT", F, 10.0, 0.0, 500.0, "m", "Return-to-launch altitude above home"),
+    p("COM_OF_LOSS_T", F, 1.0, 0.1, 60.0, "s", "Offboard set points older than this count as lost (then hold)"),
+    p("COM_OBL_LAND_T", F, 5.0, 0.0, 600.0, "s", "After losing offboard: hold this long, then land"),
+    p("COM_DISARM_LAND", F, 0.5, 0.0, 20.0, "s", "Disarm this long after touchdown"),
 ];

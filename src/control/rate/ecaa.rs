@@ -100,6 +100,14 @@ impl RateLaw for Ecaa {
     fn estimates(&self, state: &RateState, _input: &RateInput) -> Estimates {
         Estimates { w1: state.w1, w2: state.w2, w3: state.w3 }
     }
+
+    /// ν̂ = ν (so χ = 0), ŵ1 = 0, ŵ3 = I_guess and ŵ2 chosen so that −ŵ3 s = τ.
+    fn bumpless_state(&self, input: &RateInput, torque: &V3) -> RateState {
+        let mut st = self.initial_state(input);
+        let e = input.rates - input.command;
+        st.w2 = -torque.component_div(&st.w3) - self.k1.component_mul(&e);
+        st
+    }
 }
 
 #[cfg(test)]

@@ -129,6 +129,13 @@ pub trait RateLaw {
 
     /// Effective estimates (zero for laws without adaptation).
     fn estimates(&self, state: &RateState, input: &RateInput) -> Estimates;
+
+    /// A state from which this law continues with torque `torque` at `input`: a bumpless
+    /// hand-over when the rate controller is switched in flight. The default restarts the law.
+    fn bumpless_state(&self, input: &RateInput, torque: &V3) -> RateState {
+        let _ = torque;
+        self.initial_state(input)
+    }
 }
 
 /// Exact discretization of ν̂̇ = −K1 (ν̂ − ν2d) with ν2d held: ν̂[k+1] = ν2d + e^{−K1 Ts}(ν̂[k] − ν2d).
@@ -230,5 +237,8 @@ impl RateLaw for RateController {
     #[inline]
     fn estimates(&self, state: &RateState, input: &RateInput) -> Estimates {
         dispatch!(self, l => l.estimates(state, input))
+    }
+    fn bumpless_state(&self, input: &RateInput, torque: &V3) -> RateState {
+        dispatch!(self, l => l.bumpless_state(input, torque))
     }
 }

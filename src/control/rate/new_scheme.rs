@@ -186,6 +186,16 @@ impl RateLaw for NewScheme {
         let r = self.rho_at(state, input);
         Estimates { w1: state.w1 - r.rho1, w2: state.w2 - r.rho2, w3: state.w3 - r.rho3 }
     }
+
+    /// θ̂1 = 0, θ̂3 = I_guess and θ̂2 chosen so that −θ̂3 (K1 e + θ̂2) = τ.
+    fn bumpless_state(&self, input: &RateInput, torque: &V3) -> RateState {
+        let mut st = self.initial_state(input);
+        let e = input.rates - input.command;
+        st.w2 += -torque.component_div(&self.inertia_guess) - self.k1.component_mul(&e);
+        let r = self.rho_at(&st, input);
+        st.w3 = self.inertia_guess + r.rho3;
+        st
+    }
 }
 
 #[cfg(test)]

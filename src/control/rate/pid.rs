@@ -69,6 +69,15 @@ impl RateLaw for Pid {
         tau
     }
 
+    /// The integrator chosen so that the torque is `torque` (with a zero derivative term).
+    fn bumpless_state(&self, input: &RateInput, torque: &V3) -> RateState {
+        let mut st = self.initial_state(input);
+        let e = input.rates - input.command;
+        let need = -torque.component_div(&self.inertia_nominal) - self.kp.component_mul(&e);
+        st.integral = V3::from_fn(|i, _| if self.ki[i] > 0.0 { need[i] / self.ki[i] } else { 0.0 });
+        st
+    }
+
     fn estimates(&self, _state: &RateState, _input: &RateInput) -> Estimates {
         Estimates { w3: self.inertia_nominal, ..Default::default() }
     }

@@ -1,0 +1,201 @@
+"""Shared fixtures of the end-to-end tests: a real SITL (`autopilot sim`) per test.
+
+Each test module names its own instance numbers (``SITL_INSTANCES = {"px4": 1, ...}``) so that
+modules can run in parallel: instance N binds 18570+N / 14580+N and sends to 14550 / 14540+N.
+The tests connect on 14540+N (PX4's API port), never on the shared 14550.
+
+Environment:
+  AUTOPILOT_BIN   the autopilot binary (default target/release/autopilot)
+  SITL_BIN        the plant binary     (default target/release/sitl)
+  SITL_SPEED      simulation speed     (default 2)
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+AUTOPILOT_BIN = Path(os.environ.get("AUTOPILOT_BIN", ROOT / "target" / "release" / "autopilot"))
+SITL_BIN = Path(os.environ.get("SITL_BIN", ROOT / "target" / "release" / "sitl"))
+SPEED = os.environ.get("SITL_SPEED", "2")
+
+# PX4's default SITL home, which the autopilot uses (src/geo.rs).
+HOME_LAT = 47.397742
+HOME_LON = 8.545594
+HOME_AMSL = 488.0
+
+EARTH_RADIUS = 6_378_137.0  # m, as src/geo.rs
+
+
+def ne_offset(lat0: float, lon0: float, lat: float, lon: float) -> tuple:
+    """North/east metres of (lat, lon) from (lat0, lon0), flat earth (exact to mm at 100 m)."""
+    n = math.radians(lat - lat0) * EARTH_RADIUS
+    e = math.radians(lon - lon0) * EARTH_RADIUS * math.cos(math.radians(lat0))
+    return n, e
+
+
+def offset_latlon(lat0: float, lon0: float, north: float, east: float) -> tuple:
+    """The point `north`/`east` metres from (lat0, lon0)."""
+    lat = lat0 + math.degrees(north / EARTH_RADIUS)
+    lon = lon0 + math.degrees(east / (EARTH_RADIUS * math.cos(math.radians(lat0))))
+    return lat, lon
+
+
+STARTUP_TIMEOUT_S = 20.0
+STOP_GRACE_S = 5.0
+TAIL_LINES = 40
+
+
+@dataclass
+class Sitl:
+    """A running `autopilot sim` (which spawned the plant)."""
+
+    instance: int
+    personality: str
+    proc: subprocess.Popen
+    stdout_path: Path
+    stderr_path: Path
+    args: list = field(default_factory=list)
+
+    @property
+    def api_port(self) -> int:
+        """The UDP port the autopilot sends to for this instance (PX4's 14540 + N)."""
+        return 14540 + self.instance
+
+    @property
+    def vehicle_port(self) -> int:
+        """The autopilot's own UDP port of the API link (PX4's 14580 + N)."""
+        return 14580 + self.instance
+
+    def alive(self) -> bool:
+        return self.proc.poll() is None
+
+    def tail(self, lines: int = TAIL_LINES) -> str:
+        out = []
+        for label, path in (("stderr", self.stderr_path), ("stdout", self.stdout_path)):
+            try:
+                text = path.read_text(errors="replace").splitlines()
+            except OSError as e:
+                text = [f"<cannot read {path}: {e}>"]
+            out.append(f"--- autopilot {label} ({path}), last {lines} lines ---")
+            out.extend(text[-lines:])
+        return "\n".join(out)
+
+    def assert_alive(self) -> None:
+        assert self.alive(), (
+            f"autopilot sim (instance {self.instance}, {self.personality}) exited with "
+            f"code {self.proc.returncode}\n{self.tail()}"
+        )
+
+    def stop(self) -> None:
+        """SIGTERM, then SIGKILL of the process group after STOP_GRACE_S."""
+        if self.proc.poll() is not None:
+            return
+        self.proc.send_signal(signal.SIGTERM)
+        try:
+            self.proc.wait(timeout=STOP_GRACE_S)
+        except subprocess.TimeoutExpired:
+            # The autopilot did not stop: kill it and the plant it spawned (its own session).
+            try:
+                os.killpg(self.proc.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+            self.proc.wait(timeout=STOP_GRACE_S)
+
+
+def _supports_personality() -> bool:
+    """Whether this autopilot binary has `sim --personality` (added with the GCS work)."""
+    try:
+        r = subprocess.run(
+            [str(AUTOPILOT_BIN), "sim", "--help"], capture_output=True, text=True, timeout=10
+        )
+    except (OSError, subprocess.TimeoutExpired):
+        return False
+    return "--personality" in r.stdout
+
+
+def start_sitl(instance: int, personality: str, workdir: Path, extra_args=()) -> Sitl:
+    for b in (AUTOPILOT_BIN, SITL_BIN):
+        if not b.is_file() or not os.access(b, os.X_OK):
+            pytest.fail(
+                f"{b} is missing: build it first with `cargo build --release --workspace --bins`",
+                pytrace=False,
+            )
+    args = [
+        str(AUTOPILOT_BIN),
+        "sim",
+        "--instance",
+        str(instance),
+        "--speed",
+        SPEED,
+        # Explicit plant binary: without it `autopilot sim` runs `cargo build -p sitl` first.
+        "--sitl-bin",
+        str(SITL_BIN),
+    ]
+    if _supports_personality():
+        args += ["--personality", personality]
+    elif personality != "px4":
+        pytest.fail(
+            f"{AUTOPILOT_BIN} has no `sim --personality` option: cannot fly the {personality} personality",
+            pytrace=False,
+        )
+    args += list(extra_args)
+    workdir.mkdir(parents=True, exist_ok=True)
+    stdout_path = workdir / f"autopilot-{instance}-{personality}.stdout"
+    stderr_path = workdir / f"autopilot-{instance}-{personality}.stderr"
+    with open(stdout_path, "wb") as out, open(stderr_path, "wb") as err:
+        proc = subprocess.Popen(
+            args,
+            cwd=str(workdir),
+            stdin=subprocess.DEVNULL,
+            stdout=out,
+            stderr=err,
+            start_new_session=True,  # its own process group, so a hung run can be killed whole
+        )
+    sitl = Sitl(instance, personality, proc, stdout_path, stderr_path, args)
+    # Ready when the autopilot has printed its link line (it is then serving the GCS ports).
+    deadline = time.monotonic() + STARTUP_TIMEOUT_S
+    while time.monotonic() < deadline:
+        if not sitl.alive():
+            sitl.assert_alive()
+        if b"GCS links" in stdout_path.read_bytes():
+            return sitl
+        time.sleep(0.05)
+    sitl.stop()
+    pytest.fail(
+        f"autopilot sim did not start within {STARTUP_TIMEOUT_S} s: {' '.join(args)}\n{sitl.tail()}",
+        pytrace=False,
+    )
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    """Keeps each phase's report on the item, so the fixture knows whether the test failed."""
+    outcome = yield
+    rep = outcome.get_result()
+    setattr(item, "rep_" + rep.when, rep)
+
+
+@pytest.fixture
+def sitl(request, tmp_path):
+    """A fresh SITL for one test: ``request.param`` is the personality (px4 | ardupilot) and the
+    test module's ``SITL_INSTANCES`` maps it to the instance number."""
+    personality = request.param
+    instance = request.module.SITL_INSTANCES[personality]
+    s = start_sitl(instance, personality, tmp_path)
+    try:
+        yield s
+    finally:
+        s.stop()
+        rep = getattr(request.node, "rep_call", None)
+        if rep is not None and rep.failed:
+            # Shown under "Captured stdout teardown" of the failed test.
+            print(f"\nautopilot sim ({' '.join(s.args)}) exit code {s.proc.returncode}\n{s.tail()}")
