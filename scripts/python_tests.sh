@@ -14,6 +14,7 @@ for bin in target/release/autopilot target/release/sitl; do
     fi
 done
 
+export PYTHONDONTWRITEBYTECODE=1
 PYTHON="${PYTHON:-python3}"
 VENV=target/pyenv
 REQ=tests/python/requirements.txt

@@ -2,6 +2,7 @@
 //! ([`flight`]), parameters ([`params`]), MAVLink links ([`link`]) and the in-process experiment
 //! harness that reproduces the paper's simulation study ([`experiment`]).
 
+pub mod bench;
 pub mod control;
 pub mod estimator;
 pub mod experiment;

@@ -79,6 +79,11 @@ enum Command {
         #[arg(long, value_name = "PATH")]
         sitl_bin: Option<PathBuf>,
     },
+    /// Measurement clients for scripts/bench_*.sh.
+    Bench {
+        #[command(subcommand)]
+        what: BenchKind,
+    },
     /// Run the autopilot alone against a plant that speaks PX4's simulator interface.
     Run {
         #[command(flatten)]
@@ -116,6 +121,24 @@ enum Command {
         /// Skip the CSV time series.
         #[arg(long)]
         no_csv: bool,
+    },
+}
+
+#[derive(Subcommand)]
+enum BenchKind {
+    /// Loopback UDP round trips between two threads (the lockstep floor).
+    UdpFloor {
+        #[arg(long, default_value_t = 20000)]
+        n: usize,
+        #[arg(long)]
+        pin: Option<usize>,
+    },
+    /// A GCS client against a running autopilot: parameter download and command round trips.
+    Gcs {
+        #[arg(long, default_value_t = 0)]
+        instance: u16,
+        #[arg(long, default_value_t = 1000)]
+        n: usize,
     },
 }
 
@@ -167,6 +190,28 @@ fn default_plant(instance: u16) -> std::net::SocketAddr {
 
 fn main() -> anyhow::Result<()> {
     match Cli::parse().command {
+        Command::Bench { what: BenchKind::UdpFloor { n, pin } } => {
+            if let Some(core) = pin {
+                launcher::pin_to_core(core)?;
+            }
+            let (rate, p50, p99) = autopilot::bench::udp_floor(n)?;
+            println!("udp floor: {rate:.0} round trips/s, rtt p50 {p50:.1} us, p99 {p99:.1} us");
+        }
+        Command::Bench { what: BenchKind::Gcs { instance, n } } => {
+            let mut b = autopilot::bench::GcsBench::listen(instance)?;
+            b.wait_heartbeat()?;
+            let mut downloads = Vec::new();
+            let mut count = 0;
+            for _ in 0..20 {
+                let (t, c) = b.param_download()?;
+                downloads.push(t * 1e3);
+                count = c;
+            }
+            let (d50, d99, _) = autopilot::bench::percentiles(downloads);
+            let (p50, p99, mean) = autopilot::bench::percentiles(b.command_rtts(n)?);
+            println!("gcs: full parameter download ({count} params) p50 {d50:.2} ms, max of 20 {d99:.2} ms");
+            println!("gcs: command round trip p50 {p50:.0} us, p99 {p99:.0} us, mean {mean:.0} us ({n} commands)");
+        }
         Command::Run { vehicle, sim } => {
             let opts = run_options(&vehicle, sim.unwrap_or_else(|| default_plant(vehicle.instance)))?;
             runtime::run(opts, stop_flag()?, || false)?;

@@ -88,7 +88,7 @@ fn fly(dir: &std::path::Path, name: &str, garbage: bool) -> (Vec<u8>, String, St
     }
     terminate(&ap);
     let ap_out = ap.wait_with_output().unwrap();
-    assert!(ap_out.status.success());
+    assert!(ap_out.status.success(), "autopilot: {}", String::from_utf8_lossy(&ap_out.stderr));
     (
         std::fs::read(&log).unwrap(),
         String::from_utf8_lossy(&plant_out.stderr).into(),

@@ -53,11 +53,15 @@ pub struct LinkConfig {
     pub speed: Speed,
     /// Stop once simulated time reaches this, s.
     pub max_time: Option<f64>,
+    /// Send each message of a step as its own datagram (Gazebo-style) instead of all of a
+    /// step's frames in one datagram (the default: one wake-up and one read per step for the
+    /// autopilot; PX4 and any MAVLink UDP reader parse several frames per datagram).
+    pub split: bool,
 }
 
 impl Default for LinkConfig {
     fn default() -> Self {
-        Self { timeout: Duration::from_millis(50), speed: Speed::Factor(1.0), max_time: None }
+        Self { timeout: Duration::from_millis(50), speed: Speed::Factor(1.0), max_time: None, split: false }
     }
 }
 
@@ -277,8 +281,12 @@ impl LockstepServer {
     /// the timeout.
     fn send_step(&self) {
         let Some(peer) = self.peer else { return };
-        let (slices, n) = self.tx.slices();
-        let _ = udp::send_batch(&self.socket, &slices[..n], peer);
+        if self.cfg.split {
+            let (slices, n) = self.tx.slices();
+            let _ = udp::send_batch(&self.socket, &slices[..n], peer);
+        } else {
+            let _ = self.socket.send_to(&self.tx.bytes, peer);
+        }
     }
 
     /// Waits for the current step's answer, resending on timeouts. Returns the input and

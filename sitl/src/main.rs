@@ -45,6 +45,9 @@ struct Cli {
     /// Stop after this much simulated time, s.
     #[arg(long, value_name = "SECONDS")]
     max_time: Option<f64>,
+    /// One MAVLink frame per datagram (default: all of a step's frames in one datagram).
+    #[arg(long)]
+    split_datagrams: bool,
     /// Ground-truth CSV (paper frame, one row per step).
     #[arg(long, value_name = "FILE")]
     log: Option<PathBuf>,
@@ -81,7 +84,12 @@ fn main() -> anyhow::Result<()> {
             SocketAddr::from(([127, 0, 0, 1], port))
         }
     };
-    let cfg = LinkConfig { timeout: Duration::from_millis(cli.timeout_ms), speed: cli.speed, max_time: cli.max_time };
+    let cfg = LinkConfig {
+        timeout: Duration::from_millis(cli.timeout_ms),
+        speed: cli.speed,
+        max_time: cli.max_time,
+        split: cli.split_datagrams,
+    };
     let mut server = LockstepServer::bind(bind, sim, cfg).with_context(|| format!("cannot bind UDP {bind}"))?;
     if let Some(path) = &cli.log {
         let file = std::fs::File::create(path).with_context(|| format!("cannot create --log {}", path.display()))?;

@@ -142,8 +142,19 @@ mod tests {
             &V3::zeros(),
             0.0,
             &Attitude::new(&V3::zeros()),
-            None,
+            &ThrustLimits::default(),
         );
         assert!((ta.thrust - 2.4 * 9.8).abs() < 1e-12 && ta.roll == 0.0 && ta.pitch == 0.0);
+    }
+
+    #[test]
+    fn the_tilt_limit_scales_the_horizontal_demand_only() {
+        let model = VehicleModel::default();
+        let limits = ThrustLimits { min_thrust: None, max_tilt: Some(35f64.to_radians()) };
+        let u = V3::new(20.0, 0.0, 0.0); // would tilt 64 degrees
+        let ta =
+            thrust_and_attitude(&model, ThrustMode::Norm, &u, &V3::zeros(), 0.0, &Attitude::new(&V3::zeros()), &limits);
+        assert!((ta.pitch - 35f64.to_radians()).abs() < 1e-12, "{}", ta.pitch.to_degrees());
+        assert!((ta.thrust * ta.pitch.cos() - model.mass * model.gravity).abs() < 1e-9, "vertical thrust kept");
     }
 }

@@ -86,9 +86,11 @@ pub enum Phase {
         target: V3,
         yaw: f64,
     },
+    /// A glide to a point; `guided`: ArduPilot's GUIDED goto (the mode stays GUIDED).
     Move {
         path: Path,
         yaw: f64,
+        guided: bool,
     },
     Follow {
         trajectory: Trajectory,
@@ -211,7 +213,9 @@ impl Flight {
     pub fn mode(&self) -> Mode {
         match self.phase {
             Phase::Disarmed | Phase::Idle => self.selected,
+            Phase::Takeoff { .. } if self.selected == Mode::Guided => Mode::Guided,
             Phase::Takeoff { .. } => Mode::Takeoff,
+            Phase::Move { guided: true, .. } => Mode::Guided,
             Phase::Hold { .. } | Phase::Move { .. } => Mode::Hold,
             Phase::Follow { .. } => Mode::Offboard,
             Phase::ReturnToLaunch { .. } => Mode::ReturnToLaunch,
@@ -234,6 +238,7 @@ impl Flight {
     fn reference_point(&self, m: &Measurement) -> V3 {
         match self.phase {
             Phase::Hold { target, .. } => target,
+            Phase::Offboard { hold: Some(h), .. } => h,
             Phase::Move { path, .. } | Phase::ReturnToLaunch { path, .. } => path.at(self.now, 0.0).position,
             _ => m.position,
         }
@@ -293,9 +298,12 @@ impl Flight {
             Action::Goto { position, yaw } => self.phase = Phase::Hold { target: position, yaw },
             Action::Reposition { position, yaw: y } => {
                 let from = self.reference_point(m);
-                self.phase = Phase::Move { path: self.path_to(from, position, t), yaw: y.unwrap_or(yaw) };
+                let guided =
+                    matches!(self.phase, Phase::Offboard { guided: true, .. } | Phase::Move { guided: true, .. });
+                self.phase = Phase::Move { path: self.path_to(from, position, t), yaw: y.unwrap_or(yaw), guided };
             }
             Action::Hold => {
+                self.selected = Mode::Hold;
                 let target = if let Phase::Hold { target, .. } = self.phase { target } else { here };
                 self.phase = Phase::Hold { target, yaw };
             }
@@ -320,7 +328,7 @@ impl Flight {
                 }
             }
             Action::Offboard { guided } => {
-                if !self.armed() {
+                if !self.armed() || (matches!(self.phase, Phase::Idle) && here.z < 0.5) {
                     self.selected = if guided { Mode::Guided } else { Mode::Offboard };
                     return Ok(());
                 }
@@ -375,7 +383,12 @@ impl Flight {
                 let (t0, z0) = self.ramp;
                 let z = z0 + self.limits.takeoff_speed * (t - t0);
                 if z >= target.z {
-                    self.phase = Phase::Hold { target, yaw };
+                    // ArduPilot takes off in GUIDED and stays there; PX4 goes to AUTO.LOITER.
+                    self.phase = if self.selected == Mode::Guided {
+                        Phase::Offboard { setpoint: None, last: t, guided: true, hold: Some(target), yaw }
+                    } else {
+                        Phase::Hold { target, yaw }
+                    };
                     Command::Track(Reference::hold(target, yaw))
                 } else {
                     let mut r = Reference::hold(V3::new(target.x, target.y, z), yaw);
@@ -384,9 +397,13 @@ impl Flight {
                 }
             }
             Phase::Hold { target, yaw } => Command::Track(Reference::hold(target, yaw)),
-            Phase::Move { path, yaw } => {
+            Phase::Move { path, yaw, guided } => {
                 if path.done(t) {
-                    self.phase = Phase::Hold { target: path.to, yaw };
+                    self.phase = if guided {
+                        Phase::Offboard { setpoint: None, last: t, guided: true, hold: Some(path.to), yaw }
+                    } else {
+                        Phase::Hold { target: path.to, yaw }
+                    };
                 }
                 Command::Track(path.at(t, yaw))
             }
@@ -421,7 +438,10 @@ impl Flight {
                 Command::Track(r)
             }
             Phase::Offboard { setpoint, last, guided, hold, yaw } => {
-                let lost = t - last > self.limits.setpoint_timeout;
+                // GUIDED keeps a position target until the next one (ArduCopter); streams of
+                // velocity or attitude set points, and every offboard set point, time out.
+                let persistent = guided && matches!(setpoint, Some(Setpoint::Position { position: Some(_), .. }));
+                let lost = !persistent && t - last > self.limits.setpoint_timeout;
                 if lost || setpoint.is_none() {
                     let target = hold.unwrap_or(m.position);
                     if hold.is_none() {
@@ -459,7 +479,7 @@ impl Flight {
         self.ramp.0 = 0.0;
         match self.phase {
             Phase::Takeoff { target, yaw } => self.phase = Phase::Hold { target, yaw },
-            Phase::Move { path, yaw } => self.phase = Phase::Hold { target: path.to, yaw },
+            Phase::Move { path, yaw, .. } => self.phase = Phase::Hold { target: path.to, yaw },
             Phase::Offboard { ref mut last, .. } => *last = 0.0,
             _ => {}
         }

@@ -27,6 +27,7 @@ impl Channel {
 
 /// What arrived: a decoded message, or a command the dialect does not know.
 #[derive(Debug)]
+#[allow(clippy::large_enum_variant)] // built and consumed at once, never stored in bulk
 pub enum Payload {
     Message(MavMessage),
     UnknownCommand(UnknownCommand),
@@ -78,6 +79,11 @@ impl GcsLink {
             rx: vec![0; 4096],
             counters: GcsCounters::default(),
         })
+    }
+
+    /// The channels' sockets, for waiting on them together with the simulator link.
+    pub fn raw_fds(&self) -> Vec<std::os::fd::RawFd> {
+        self.channels.iter().map(|c| std::os::fd::AsRawFd::as_raw_fd(&c.socket)).collect()
     }
 
     /// Local addresses of the channels.

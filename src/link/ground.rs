@@ -34,6 +34,8 @@ pub struct GroundStation {
     system_id: u8,
     /// Heartbeat now (after arming or a mode change) instead of waiting for the stream.
     pub heartbeat_now: bool,
+    /// Messages a command asked for, sent after its COMMAND_ACK.
+    after_ack: Vec<MavMessage>,
 }
 
 /// Who to answer.
@@ -65,7 +67,15 @@ fn nan_or(v: f32, default: f64) -> f64 {
 
 impl GroundStation {
     pub fn new(personality: Personality, home: Home, params_file: PathBuf) -> Self {
-        Self { personality, telemetry: Telemetry::default(), home, params_file, system_id: 1, heartbeat_now: false }
+        Self {
+            personality,
+            telemetry: Telemetry::default(),
+            home,
+            params_file,
+            system_id: 1,
+            heartbeat_now: false,
+            after_ack: Vec::new(),
+        }
     }
 
     fn for_us(&self, system: u8, component: u8) -> bool {
@@ -145,11 +155,17 @@ impl GroundStation {
                 let params = [c.param1, c.param2, c.param3, c.param4, c.param5, c.param6, c.param7];
                 let result = self.command(gcs, pilot, c.command, params, None);
                 self.ack(gcs, &r, c.command, result);
+                for m in std::mem::take(&mut self.after_ack) {
+                    gcs.broadcast(&m);
+                }
             }
             MavMessage::COMMAND_INT(c) if self.for_us(c.target_system, c.target_component) => {
                 let params = [c.param1, c.param2, c.param3, c.param4, c.x as f32, c.y as f32, c.z];
                 let result = self.command(gcs, pilot, c.command, params, Some((c.x, c.y, c.z, c.frame)));
                 self.ack(gcs, &r, c.command, result);
+                for m in std::mem::take(&mut self.after_ack) {
+                    gcs.broadcast(&m);
+                }
             }
             MavMessage::SET_MODE(m) if m.target_system == 0 || m.target_system == self.system_id => {
                 let request = self.personality.decode_mode((m.custom_mode >> 16) & 0xFF, m.custom_mode >> 24);
@@ -388,7 +404,7 @@ impl GroundStation {
                 };
                 match msg {
                     Some(m) => {
-                        gcs.broadcast(&m);
+                        self.after_ack.push(m);
                         MavResult::MAV_RESULT_ACCEPTED
                     }
                     None => {

@@ -38,6 +38,8 @@ pub enum SimEvent {
     LinkLost,
     /// The plant is talking again.
     LinkRegained,
+    /// A ground station sent something (the GCS watcher woke us up).
+    Wake,
     /// Nothing to do yet.
     Idle,
 }
@@ -64,6 +66,10 @@ pub struct SimLink {
     last_rx: Option<Instant>,
     last_heartbeat: Option<Instant>,
     lost: bool,
+    /// The address of the GCS watcher's wake-up datagrams.
+    waker: Option<SocketAddr>,
+    /// The socket's read timeout, set only when it changes (one syscall less per datagram).
+    read_timeout: Option<Option<Duration>>,
     pub counters: SimCounters,
 }
 
@@ -81,8 +87,20 @@ impl SimLink {
             last_rx: None,
             last_heartbeat: None,
             lost: false,
+            read_timeout: None,
+            waker: None,
             counters: SimCounters::default(),
         })
+    }
+
+    /// Datagrams from `addr` are wake-ups, not plant traffic.
+    pub fn set_waker(&mut self, addr: SocketAddr) {
+        self.waker = Some(addr);
+    }
+
+    /// The socket, for waiting on it together with other sockets.
+    pub fn raw_fd(&self) -> std::os::fd::RawFd {
+        std::os::fd::AsRawFd::as_raw_fd(&self.socket)
     }
 
     pub fn local_addr(&self) -> std::io::Result<SocketAddr> {
@@ -113,7 +131,7 @@ impl SimLink {
         }
     }
 
-    /// Waits up to `timeout` for the plant; feeds state messages to `estimator`.
+    /// Waits up to `timeout` (zero: not at all) for the plant; feeds state messages to `estimator`.
     pub fn poll(&mut self, estimator: &mut dyn StateEstimator, timeout: Duration) -> SimEvent {
         let now = Instant::now();
         self.heartbeat_if_due(now);
@@ -121,11 +139,22 @@ impl SimLink {
             self.lost = true;
             return SimEvent::LinkLost;
         }
-        let _ = self.socket.set_read_timeout(Some(timeout.max(Duration::from_micros(1))));
+        // Zero: do not block (non-blocking socket); otherwise block up to `timeout`.
+        let mode = if timeout.is_zero() { None } else { Some(timeout) };
+        if self.read_timeout != Some(mode) {
+            let _ = self.socket.set_nonblocking(mode.is_none());
+            if let Some(t) = mode {
+                let _ = self.socket.set_read_timeout(Some(t));
+            }
+            self.read_timeout = Some(mode);
+        }
         let (n, from) = match self.socket.recv_from(&mut self.rx) {
             Ok(r) => r,
             Err(_) => return SimEvent::Idle,
         };
+        if Some(from) == self.waker {
+            return SimEvent::Wake;
+        }
         if from != self.plant {
             self.counters.foreign += 1;
             return SimEvent::Idle;

@@ -8,6 +8,7 @@ Environment:
   AUTOPILOT_BIN   the autopilot binary (default target/release/autopilot)
   SITL_BIN        the plant binary     (default target/release/sitl)
   SITL_SPEED      simulation speed     (default 2)
+  SITL_MAX_TIME   simulated seconds after which the SITL stops itself (default 900)
 """
 
 from __future__ import annotations
@@ -139,6 +140,10 @@ def start_sitl(instance: int, personality: str, workdir: Path, extra_args=()) ->
         # Explicit plant binary: without it `autopilot sim` runs `cargo build -p sitl` first.
         "--sitl-bin",
         str(SITL_BIN),
+        # Safety net: a SITL leaked by a killed pytest stops by itself (simulated seconds;
+        # a test's 300 s wall timeout is 600 s simulated at --speed 2).
+        "--max-time",
+        os.environ.get("SITL_MAX_TIME", "900"),
     ]
     if _supports_personality():
         args += ["--personality", personality]

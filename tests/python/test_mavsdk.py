@@ -60,6 +60,8 @@ class Drone:
         self.personality = personality
         self.mavsdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
         self.system = None
+        self.deviations = []
+        self.statustext = []
         self.home = (HOME_LAT, HOME_LON, HOME_AMSL)
 
     def connect(self):
@@ -72,6 +74,22 @@ class Drone:
         self.action = Action(self.system)
         self.param = Param(self.system)
         self.offboard = Offboard(self.system)
+        self.statustext = []
+        self.telemetry.subscribe_status_text(lambda st, _ud: self.statustext.append(st.text))
+
+    def expect(self, ok: bool, what: str):
+        """A check that does not stop the flight (mode reporting): collected, asserted at the end."""
+        if not ok:
+            msg = f"{what}; {self.describe()}"
+            print(f"[{self.personality}] DEVIATION: {msg}", flush=True)
+            self.deviations.append(msg)
+
+    def do(self, call, *args):
+        """A MAVSDK call; its exception (it raises on any non-success) gets the vehicle state."""
+        try:
+            return call(*args)
+        except Exception as e:
+            raise AssertionError(f"[{self.personality}] {call.__name__}{args} raised {e!r}; {self.describe()}") from e
 
     def close(self):
         self.mavsdk.destroy()
@@ -105,6 +123,7 @@ class Drone:
                 f"sim t={self.sim_s():.2f}s mode={t.flight_mode().name} armed={t.armed()} "
                 f"in_air={t.in_air()} landed={t.landed_state().name} N={n:.2f} E={e:.2f} "
                 f"rel_alt={p.relative_altitude_m:.2f} v=({v.north_m_s:.2f},{v.east_m_s:.2f},{v.down_m_s:.2f})"
+                + (f" statustext={self.statustext[-5:]}" if self.statustext else "")
             )
         except Exception as ex:  # describing must never hide the real failure
             return f"<telemetry unavailable: {ex!r}>"
@@ -182,7 +201,7 @@ def fly(d: Drone, sitl, px4: bool):
 
     # ---- every parameter -------------------------------------------------------------------
     count = param_count_of(sitl)
-    allp = d.param.get_all_params()
+    allp = d.do(d.param.get_all_params)
     ints = {p.name: p.value for p in allp.int_params}
     floats = {p.name: p.value for p in allp.float_params}
     n = len(ints) + len(floats) + len(allp.custom_params)
@@ -196,19 +215,19 @@ def fly(d: Drone, sitl, px4: bool):
     assert floats.get("AC_K1_P") == 25.0, f"AC_K1_P default {floats.get('AC_K1_P')!r}"
     step(f"{n} parameters downloaded (param_count {count})")
 
-    d.param.set_param_float("AC_K1_P", 30.0)
+    d.do(d.param.set_param_float, "AC_K1_P", 30.0)
     back = d.param.get_param_float("AC_K1_P")
     assert back == 30.0, f"AC_K1_P reads back {back!r}"
     step("AC_K1_P set to 30.0 and read back")
 
     # ---- arm and take off -------------------------------------------------------------------
-    d.action.set_takeoff_altitude(TAKEOFF_ALT)
+    d.do(d.action.set_takeoff_altitude, TAKEOFF_ALT)
     assert d.action.get_takeoff_altitude() == TAKEOFF_ALT
     if px4:  # MAVSDK-PX4 stores it in MIS_TAKEOFF_ALT and sends NAV_TAKEOFF with NaN
         assert d.param.get_param_float("MIS_TAKEOFF_ALT") == TAKEOFF_ALT
-    d.action.arm()
+    d.do(d.action.arm)
     d.wait(t.armed, 5, "telemetry.armed() after arm()")
-    d.action.takeoff()
+    d.do(d.action.takeoff)
     d.wait(t.in_air, 15, "telemetry.in_air() after takeoff()")
     d.wait_steady(lambda: abs(d.rel_alt() - TAKEOFF_ALT) < 0.5 and d.speed() < 0.3, 1.0, 60,
                   f"relative_altitude_m {TAKEOFF_ALT} +- 0.5")
@@ -216,7 +235,10 @@ def fly(d: Drone, sitl, px4: bool):
     d.wait(lambda: t.landed_state() == LandedState.IN_AIR, 5, "landed_state IN_AIR")
     # PX4: AUTO.TAKEOFF then AUTO.LOITER (Hold); ArduCopter: GUIDED, which MAVSDK decodes as Offboard.
     want_mode = FlightMode.HOLD if px4 else FlightMode.OFFBOARD
-    d.wait(lambda: t.flight_mode() == want_mode, 10, f"flight mode {want_mode.name} after the take-off")
+    try:
+        d.wait(lambda: t.flight_mode() == want_mode, 10, f"flight mode {want_mode.name} after the take-off")
+    except AssertionError as e:
+        d.expect(False, str(e))
     pv = t.position_velocity_ned()
     assert abs(-pv.position.down_m - TAKEOFF_ALT) < 0.5, f"position_velocity_ned down {pv.position.down_m}"
     step("at take-off altitude")
@@ -224,7 +246,7 @@ def fly(d: Drone, sitl, px4: bool):
     # ---- goto 20 m away ------------------------------------------------------------------------
     lat, lon = offset_latlon(d.home[0], d.home[1], GOTO_NORTH, GOTO_EAST)
     yaw = t.attitude_euler().yaw_deg
-    d.action.goto_location(lat, lon, d.home[2] + TAKEOFF_ALT, yaw)
+    d.do(d.action.goto_location, lat, lon, d.home[2] + TAKEOFF_ALT, yaw)
     d.wait(lambda: d.dist_to(GOTO_NORTH, GOTO_EAST) < 15.0, 20, "the vehicle moving towards the goto point")
     d.wait_steady(lambda: d.dist_to(GOTO_NORTH, GOTO_EAST) < 1.0 and d.speed() < 0.3
                   and abs(d.rel_alt() - TAKEOFF_ALT) < 0.5, 1.0, 60,
@@ -233,13 +255,13 @@ def fly(d: Drone, sitl, px4: bool):
     assert math.hypot(pv.position.north_m - GOTO_NORTH, pv.position.east_m - GOTO_EAST) < 1.0, (
         f"position_velocity_ned ({pv.position.north_m:.2f}, {pv.position.east_m:.2f}) not within 1 m of the goto point"
     )
-    assert t.flight_mode() == want_mode, f"mode {t.flight_mode().name} after goto_location"
+    d.expect(t.flight_mode() == want_mode, f"flight mode {t.flight_mode().name} after goto_location, expected {want_mode.name}")
     step(f"at the goto point, {d.dist_to(GOTO_NORTH, GOTO_EAST):.2f} m off")
 
     # ---- offboard velocity, 5 s north at 2 m/s ----------------------------------------------
     yaw = t.attitude_euler().yaw_deg
     d.offboard.set_velocity_ned(VelocityNedYaw(OFFBOARD_SPEED, 0.0, 0.0, yaw))
-    d.offboard.start()
+    d.do(d.offboard.start)
     t0 = d.sim_s()
     p0 = t.position_velocity_ned().position
     samples = []  # (sim s, PositionVelocityNed)
@@ -257,7 +279,7 @@ def fly(d: Drone, sitl, px4: bool):
     d.wait(window_done, OFFBOARD_TIME / 2 * 3 + 10, f"{OFFBOARD_TIME} s of simulated offboard flight")
     active = d.offboard.is_active()
     p1 = samples[-1][1].position
-    d.offboard.stop()
+    d.do(d.offboard.stop)
     dx, dy = p1.north_m - p0.north_m, p1.east_m - p0.east_m
     late = [pv for (s, pv) in samples if s - t0 >= OFFBOARD_TIME - 2]
     vn_mean = sum(pv.velocity.north_m_s for pv in late) / max(1, len(late))
@@ -274,11 +296,11 @@ def fly(d: Drone, sitl, px4: bool):
     assert z_err < 1.0, f"altitude off by {z_err:.2f} m in the window"
     d.wait_steady(lambda: d.speed() < 0.3, 1.0, 30, "the vehicle stopping after offboard.stop()")
     if px4:
-        assert t.flight_mode() == FlightMode.HOLD, f"mode {t.flight_mode().name} after offboard.stop()"
+        d.expect(t.flight_mode() == FlightMode.HOLD, f"flight mode {t.flight_mode().name} after offboard.stop()")
     step("offboard ok")
 
     # ---- return to launch, land, disarm ------------------------------------------------------
-    d.action.return_to_launch()
+    d.do(d.action.return_to_launch)
     d.wait(lambda: t.flight_mode() == FlightMode.RETURN_TO_LAUNCH or not t.armed(), 5, "flight mode RETURN_TO_LAUNCH")
     d.wait(lambda: d.dist_to(0, 0) < 1.0, 90, "the vehicle within 1 m of home horizontally")
     alt_home = d.rel_alt()
@@ -288,7 +310,7 @@ def fly(d: Drone, sitl, px4: bool):
                or t.landed_state() in (LandedState.LANDING, LandedState.ON_GROUND), 30, "RTL descending")
     except AssertionError:
         step("RTL hovers over home: land()")
-        d.action.land()
+        d.do(d.action.land)
     max_off = [0.0]
 
     def landed():
@@ -300,3 +322,4 @@ def fly(d: Drone, sitl, px4: bool):
     assert d.dist_to(0, 0) < 1.0, f"landed {d.dist_to(0, 0):.2f} m from home"
     assert max_off[0] < 1.0, f"drifted up to {max_off[0]:.2f} m from home during the descent"
     step("landed and disarmed")
+    assert not d.deviations, f"{len(d.deviations)} deviation(s) during an otherwise complete flight:\n" + "\n".join(d.deviations)

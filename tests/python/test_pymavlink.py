@@ -86,6 +86,14 @@ class Vehicle:
         self.landed_states = []  # sequence of distinct EXTENDED_SYS_STATE.landed_state values
         self.tick = None  # called on every pump (set point streaming)
         self.home = (HOME_LAT, HOME_LON, HOME_AMSL)
+        self.deviations = []  # failed checks that do not stop the flight (reported at the end)
+
+    def expect(self, ok: bool, what: str):
+        """A check that does not stop the flight (mode reporting): collected, asserted at the end."""
+        if not ok:
+            msg = f"{what}; {self.describe()}"
+            print(f"[{self.personality}] DEVIATION: {msg}", flush=True)
+            self.deviations.append(msg)
 
     # ---- receiving ----------------------------------------------------------------------
     def pump(self, timeout: float = 0.02):
@@ -379,7 +387,7 @@ def test_pymavlink_flight(sitl):
     step("armed")
     if px4:  # PX4 semantics: param7 AMSL, NaN = unset
         nan = float("nan")
-        v.command_long(mavlink.MAV_CMD_NAV_TAKEOFF, -1, 0, 0, nan, nan, nan, v.home[2] + TAKEOFF_ALT)
+        v.command_long(mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, nan, nan, nan, v.home[2] + TAKEOFF_ALT)
     else:  # ArduCopter semantics: param7 relative altitude, unused params 0
         v.command_long(mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, TAKEOFF_ALT)
     v.wait(lambda: v.landed_state() in (mavlink.MAV_LANDED_STATE_TAKEOFF, mavlink.MAV_LANDED_STATE_IN_AIR), 10,
@@ -390,9 +398,12 @@ def test_pymavlink_flight(sitl):
     assert math.hypot(n, e) < 1.0, f"take-off drifted {n:.2f} m N {e:.2f} m E"
     v.wait(lambda: v.landed_state() == mavlink.MAV_LANDED_STATE_IN_AIR, 5, "landed_state IN_AIR at altitude")
     if px4:
-        v.wait(lambda: v.in_mode(px4=(PX4_MAIN_AUTO, PX4_SUB_LOITER)), 10, "AUTO.LOITER after the take-off")
+        try:
+            v.wait(lambda: v.in_mode(px4=(PX4_MAIN_AUTO, PX4_SUB_LOITER)), 10, "AUTO.LOITER after the take-off")
+        except AssertionError as e:
+            v.expect(False, str(e))
     else:
-        assert v.in_mode(apm=APM_GUIDED), "mode left GUIDED after take-off"
+        v.expect(v.in_mode(apm=APM_GUIDED), "mode left GUIDED after the take-off (ArduCopter stays in GUIDED)")
     lp = v.last["LOCAL_POSITION_NED"]
     assert abs(-lp.z - TAKEOFF_ALT) < 0.5, f"LOCAL_POSITION_NED.z {lp.z} at {v.rel_alt():.2f} m relative"
     assert v.armed()
@@ -417,9 +428,9 @@ def test_pymavlink_flight(sitl):
         f"LOCAL_POSITION_NED ({lp.x:.2f},{lp.y:.2f}) not within 1 m of ({GOTO_NORTH},{GOTO_EAST})"
     )
     if px4:
-        assert v.in_mode(px4=(PX4_MAIN_AUTO, PX4_SUB_LOITER)), "DO_REPOSITION did not leave the vehicle in AUTO.LOITER"
+        v.expect(v.in_mode(px4=(PX4_MAIN_AUTO, PX4_SUB_LOITER)), "not in AUTO.LOITER after DO_REPOSITION")
     else:
-        assert v.in_mode(apm=APM_GUIDED), "mode left GUIDED during the goto"
+        v.expect(v.in_mode(apm=APM_GUIDED), "not in GUIDED after the GUIDED position target")
     step(f"at the goto point, {v.dist_to(GOTO_NORTH, GOTO_EAST):.2f} m off")
 
     # ---- offboard / guided velocity for 5 s -------------------------------------------------
@@ -469,7 +480,7 @@ def test_pymavlink_flight(sitl):
     z_err = max(abs(-s.z - TAKEOFF_ALT) for s in samples)
     step(f"velocity window: dx={dx:.2f} dy={dy:.2f} vx_mean(last 2 s)={vx_mean:.2f} |vy|max={vy_max:.2f} "
          f"z_err={z_err:.2f}, {sent[0]} set points, {len(samples)} samples")
-    assert modes_ok[0], "the vehicle left OFFBOARD/GUIDED during the velocity window"
+    assert modes_ok[0], f"the vehicle left OFFBOARD/GUIDED during the velocity window; {v.describe()}"
     assert abs(dx - OFFBOARD_SPEED * OFFBOARD_TIME) <= 2.0, (
         f"moved {dx:.2f} m north in {OFFBOARD_TIME} s at {OFFBOARD_SPEED} m/s, expected 10 +- 2 m"
     )
@@ -511,4 +522,5 @@ def test_pymavlink_flight(sitl):
     assert mavlink.MAV_LANDED_STATE_IN_AIR in v.landed_states, f"landed states {v.landed_states}"
     step(f"landed {v.dist_to(0, 0):.2f} m from home and disarmed; landed states "
          + ",".join(LANDED.get(s, str(s)) for s in v.landed_states))
+    assert not v.deviations, f"{len(v.deviations)} deviation(s) during an otherwise complete flight:\n" + "\n".join(v.deviations)
     v.conn.close()

@@ -1,0 +1,131 @@
+//! Measurement clients for the benchmark scripts (`scripts/bench_*.sh`): the loopback UDP
+//! round-trip floor, and a ground-station client that times the parameter download and
+//! command round trips against a running autopilot.
+
+use crate::link::frame::{encode, parse_datagram};
+use mavlink::dialects::common::*;
+use mavlink::MavHeader;
+use std::net::UdpSocket;
+use std::time::{Duration, Instant};
+
+/// p50 / p99 / mean of durations, µs.
+pub fn percentiles(mut v: Vec<f64>) -> (f64, f64, f64) {
+    v.sort_by(f64::total_cmp);
+    let at = |q: f64| v[((v.len() - 1) as f64 * q).round() as usize];
+    (at(0.5), at(0.99), v.iter().sum::<f64>() / v.len() as f64)
+}
+
+/// Raw UDP ping-pong between two threads of this process (pin the process to one core to
+/// match a pinned SITL): round trips per second and p50/p99 RTT in µs.
+pub fn udp_floor(n: usize) -> std::io::Result<(f64, f64, f64)> {
+    let a = UdpSocket::bind("127.0.0.1:0")?;
+    let b = UdpSocket::bind("127.0.0.1:0")?;
+    let (aa, ba) = (a.local_addr()?, b.local_addr()?);
+    let echo = std::thread::spawn(move || {
+        let mut buf = [0u8; 512];
+        for _ in 0..n + 100 {
+            if let Ok((k, _)) = b.recv_from(&mut buf) {
+                let _ = b.send_to(&buf[..k], aa);
+            }
+        }
+    });
+    let payload = [0x55u8; 64];
+    let mut buf = [0u8; 512];
+    let mut rtts = Vec::with_capacity(n);
+    let start = Instant::now();
+    for i in 0..n + 100 {
+        let t = Instant::now();
+        a.send_to(&payload, ba)?;
+        a.recv_from(&mut buf)?;
+        if i >= 100 {
+            rtts.push(t.elapsed().as_secs_f64() * 1e6);
+        }
+    }
+    let total = start.elapsed().as_secs_f64();
+    echo.join().ok();
+    let (p50, p99, _) = percentiles(rtts);
+    Ok(((n + 100) as f64 / total, p50, p99))
+}
+
+/// A minimal GCS: full parameter download time and COMMAND_LONG → COMMAND_ACK round trips.
+pub struct GcsBench {
+    socket: UdpSocket,
+    vehicle: Option<std::net::SocketAddr>,
+    seq: u8,
+}
+
+impl GcsBench {
+    /// Listens on the API port of `instance` (127.0.0.1:14540 + instance) like MAVSDK.
+    pub fn listen(instance: u16) -> std::io::Result<Self> {
+        let socket = UdpSocket::bind(("127.0.0.1", 14540 + instance))?;
+        socket.set_read_timeout(Some(Duration::from_secs(2)))?;
+        Ok(Self { socket, vehicle: None, seq: 0 })
+    }
+
+    fn send(&mut self, msg: &MavMessage) -> std::io::Result<()> {
+        let h = MavHeader { system_id: 255, component_id: 190, sequence: self.seq };
+        self.seq = self.seq.wrapping_add(1);
+        let to = self.vehicle.ok_or_else(|| std::io::Error::other("no vehicle heard yet"))?;
+        self.socket.send_to(&encode(h, msg), to).map(|_| ())
+    }
+
+    /// Waits for a message matching `pick`.
+    fn wait<T>(&mut self, limit: Duration, mut pick: impl FnMut(&MavMessage) -> Option<T>) -> std::io::Result<T> {
+        let deadline = Instant::now() + limit;
+        let mut buf = [0u8; 2048];
+        while Instant::now() < deadline {
+            let Ok((n, from)) = self.socket.recv_from(&mut buf) else { continue };
+            self.vehicle.get_or_insert(from);
+            for (_, m) in parse_datagram(&buf[..n]).frames {
+                if let Some(t) = pick(&m) {
+                    return Ok(t);
+                }
+            }
+        }
+        Err(std::io::Error::new(std::io::ErrorKind::TimedOut, "no answer"))
+    }
+
+    pub fn wait_heartbeat(&mut self) -> std::io::Result<()> {
+        self.wait(Duration::from_secs(20), |m| matches!(m, MavMessage::HEARTBEAT(_)).then_some(()))
+    }
+
+    /// Seconds from PARAM_REQUEST_LIST to the last of `param_count` distinct PARAM_VALUEs.
+    pub fn param_download(&mut self) -> std::io::Result<(f64, usize)> {
+        let start = Instant::now();
+        self.send(&MavMessage::PARAM_REQUEST_LIST(PARAM_REQUEST_LIST_DATA { target_system: 1, target_component: 1 }))?;
+        let mut seen = std::collections::BTreeSet::new();
+        let mut count = usize::MAX;
+        while seen.len() < count {
+            let (i, c) = self.wait(Duration::from_secs(5), |m| match m {
+                MavMessage::PARAM_VALUE(p) => Some((p.param_index, p.param_count as usize)),
+                _ => None,
+            })?;
+            seen.insert(i);
+            count = c;
+        }
+        Ok((start.elapsed().as_secs_f64(), count))
+    }
+
+    /// Round-trip times (µs) of `n` COMMAND_LONGs (SET_MESSAGE_INTERVAL of HEARTBEAT to its default).
+    pub fn command_rtts(&mut self, n: usize) -> std::io::Result<Vec<f64>> {
+        let mut out = Vec::with_capacity(n);
+        for _ in 0..n {
+            let cmd = COMMAND_LONG_DATA {
+                command: MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
+                param1: 0.0,
+                param2: 0.0,
+                target_system: 1,
+                target_component: 1,
+                ..Default::default()
+            };
+            let t = Instant::now();
+            self.send(&MavMessage::COMMAND_LONG(cmd))?;
+            self.wait(Duration::from_secs(2), |m| match m {
+                MavMessage::COMMAND_ACK(a) if a.command == MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL => Some(()),
+                _ => None,
+            })?;
+            out.push(t.elapsed().as_secs_f64() * 1e6);
+        }
+        Ok(out)
+    }
+}
