@@ -39,9 +39,19 @@ fn header(seq: u8) -> MavHeader {
     MavHeader { system_id: 1, component_id: 1, sequence: seq }
 }
 
-/// Parses one datagram independently of the code under test.
+/// Parses one datagram independently of the code under test (its first frame).
 pub fn parse(datagram: &[u8]) -> Option<MavMessage> {
-    MavlinkReader::new(datagram).read_any_message::<MavMessage>().ok().map(|(_, m)| m)
+    parse_all(datagram).into_iter().next()
+}
+
+/// Every frame of one datagram (the plant packs a step's frames into one by default).
+pub fn parse_all(datagram: &[u8]) -> Vec<MavMessage> {
+    let mut r = MavlinkReader::new(datagram);
+    let mut out = Vec::new();
+    while let Ok((_, m)) = r.read_any_message::<MavMessage>() {
+        out.push(m);
+    }
+    out
 }
 
 impl FakeAutopilot {
@@ -115,14 +125,19 @@ impl FakeAutopilot {
         loop {
             let (n, _) = self.sock.recv_from(&mut buf).ok()?;
             datagrams.push(buf[..n].to_vec());
-            let msg = parse(&buf[..n]).expect("the plant sends valid frames only");
-            order.push(mavlink::Message::message_id(&msg));
-            match msg {
-                MavMessage::HIL_GPS(m) => gps = Some(m),
-                MavMessage::HIL_STATE_QUATERNION(m) => state = Some(m),
-                MavMessage::ODOMETRY(m) => odometry = Some(m),
-                MavMessage::HIL_SENSOR(sensor) => return Some(Step { datagrams, gps, state, odometry, sensor, order }),
-                other => panic!("unexpected message {other:?}"),
+            let msgs = parse_all(&buf[..n]);
+            assert!(!msgs.is_empty(), "the plant sends valid frames only");
+            for msg in msgs {
+                order.push(mavlink::Message::message_id(&msg));
+                match msg {
+                    MavMessage::HIL_GPS(m) => gps = Some(m),
+                    MavMessage::HIL_STATE_QUATERNION(m) => state = Some(m),
+                    MavMessage::ODOMETRY(m) => odometry = Some(m),
+                    MavMessage::HIL_SENSOR(sensor) => {
+                        return Some(Step { datagrams, gps, state, odometry, sensor, order })
+                    }
+                    other => panic!("unexpected message {other:?}"),
+                }
             }
         }
     }
