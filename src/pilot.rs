@@ -43,9 +43,29 @@ pub struct Pilot {
     held_outer: Option<Outer>,
     steps_since_outer: u64,
     last_time_usec: Option<u64>,
+    /// Loop settings read from the parameters once (not by name on every step).
+    loops: Loops,
     /// The last measurement and controller output (telemetry reads these).
     pub last_measurement: Option<Measurement>,
     pub last_output: Option<CascadeOutput>,
+}
+
+/// The per-step settings of the loop.
+#[derive(Clone, Copy, Debug)]
+struct Loops {
+    rate_hz: f64,
+    /// Rate-loop steps per position-loop step.
+    divider: u64,
+    wrench: bool,
+}
+
+fn loops_of(p: &ParamStore) -> Loops {
+    let rate_hz = p.get("RATE_LOOP_HZ");
+    Loops {
+        rate_hz,
+        divider: (rate_hz / p.get("POS_LOOP_HZ")).round().max(1.0) as u64,
+        wrench: p.get("HIL_ACT_MODE") as i32 == 1,
+    }
 }
 
 fn limits_of(p: &ParamStore) -> FlightLimits {
@@ -70,6 +90,7 @@ impl Pilot {
             cascade: Cascade::new(control_config(&params)),
             mixer: mixer_of(&params),
             flight: Flight::new(limits_of(&params)),
+            loops: loops_of(&params),
             params,
             plan,
             control: None,
@@ -137,6 +158,7 @@ impl Pilot {
         self.params = next;
         self.mixer = mixer_of(&self.params);
         self.flight.limits = limits_of(&self.params);
+        self.loops = loops_of(&self.params);
         let new_cascade = Cascade::new(config);
         if let (Some(state), Some(m), Some(o)) = (self.control.as_mut(), self.last_measurement, self.last_output) {
             if new_cascade.config.rate_kind != old_kind {
@@ -161,7 +183,7 @@ impl Pilot {
     pub fn step(&mut self, time_usec: u64, m: &Measurement) -> ActuatorCommand {
         let ts = match self.last_time_usec {
             Some(prev) if time_usec > prev => (time_usec - prev) as f64 * 1e-6,
-            _ => 1.0 / self.params.get("RATE_LOOP_HZ"),
+            _ => 1.0 / self.loops.rate_hz,
         };
         self.last_time_usec = Some(time_usec);
         self.last_measurement = Some(*m);
@@ -184,7 +206,7 @@ impl Pilot {
             }
         };
         let state = self.control.get_or_insert_with(|| self.cascade.initial_state(&reference, m));
-        let divider = (self.params.get("RATE_LOOP_HZ") / self.params.get("POS_LOOP_HZ")).round().max(1.0) as u64;
+        let divider = self.loops.divider;
         if let Some((euler, thrust)) = attitude {
             self.held_outer =
                 Some(Outer { virtual_control: V3::zeros(), thrust, attitude_command: euler, yaw_rate: 0.0 });
@@ -197,7 +219,7 @@ impl Pilot {
         let o = self.held_outer.expect("set above");
         let c = self.cascade.inner_sample(&o, m, state, ts);
         self.last_output = Some(c);
-        if self.params.get("HIL_ACT_MODE") as i32 == 1 {
+        if self.loops.wrench {
             ActuatorCommand::Wrench { thrust: c.thrust, torque: c.torque }
         } else {
             let motors = self.mixer.mix(c.thrust, &c.torque);
