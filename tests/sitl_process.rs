@@ -85,62 +85,18 @@ fn a_5_m_position_step_settles_without_more_than_10_percent_overshoot() {
 fn the_same_seed_gives_bit_identical_plant_logs_at_speed_1_and_max() {
     let dir = scratch("determinism");
     let (a, b) = (dir.join("speed1.csv"), dir.join("max.csv"));
-    run_sim_in(
-        &dir,
-        Duration::from_secs(120),
-        &[
-            "--instance",
-            "3",
-            "--takeoff",
-            "1",
-            "--seed",
-            "7",
-            "--speed",
-            "1",
-            "--max-time",
-            "5",
-            "--plant-log",
-            a.to_str().unwrap(),
-        ],
-    );
-    run_sim_in(
-        &dir,
-        Duration::from_secs(120),
-        &[
-            "--instance",
-            "3",
-            "--takeoff",
-            "1",
-            "--seed",
-            "7",
-            "--speed",
-            "max",
-            "--max-time",
-            "5",
-            "--plant-log",
-            b.to_str().unwrap(),
-        ],
-    );
+    for (speed, log) in [("1", &a), ("max", &b)] {
+        let args =
+            ["--instance", "3", "--takeoff", "1", "--seed", "7", "--speed", speed, "--max-time", "5", "--plant-log"];
+        let mut args = args.to_vec();
+        args.push(log.to_str().unwrap());
+        run_sim_in(&dir, Duration::from_secs(120), &args);
+    }
     let (ta, tb) = (std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
     assert!(ta.len() > 1000 && ta == tb, "the two truth logs differ");
     // And the vehicle did fly: it is about 1 m up at the end.
     let z = read_csv(&a).last().unwrap()[Z];
     assert!((z - 1.0).abs() < 0.05, "z = {z}");
-}
-
-/// Waits until `path` holds a row with t >= `t` (the plant writes rows as it steps).
-fn wait_for_time(path: &std::path::Path, t: f64, limit: Duration) {
-    let start = Instant::now();
-    while start.elapsed() < limit {
-        if let Ok(text) = std::fs::read_to_string(path) {
-            let last = text.lines().rev().find_map(|l| l.split(',').next()?.parse::<f64>().ok());
-            if last.is_some_and(|x| x >= t) {
-                return;
-            }
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    panic!("{} never reached t = {t}", path.display());
 }
 
 #[test]
@@ -184,5 +140,4 @@ fn the_autopilot_survives_the_plant_dying_and_resumes_when_it_restarts() {
     let rows = read_csv(&second);
     let last = rows.last().unwrap();
     assert!((last[Z] - 5.0).abs() < 0.05 && last[X].abs() < 0.05, "resumed hold at 5 m: {last:?}");
-    let _ = wait_for_time; // (kept for tests that follow a live log)
 }

@@ -98,11 +98,6 @@ impl SimLink {
         self.waker = Some(addr);
     }
 
-    /// The socket, for waiting on it together with other sockets.
-    pub fn raw_fd(&self) -> std::os::fd::RawFd {
-        std::os::fd::AsRawFd::as_raw_fd(&self.socket)
-    }
-
     pub fn local_addr(&self) -> std::io::Result<SocketAddr> {
         self.socket.local_addr()
     }
