@@ -2,7 +2,7 @@
 //! round-trip floor, and a ground-station client that times the parameter download and
 //! command round trips against a running autopilot.
 
-use crate::link::frame::{encode, parse_datagram};
+use hil::datagram::{encode, parse_datagram};
 use mavlink::dialects::common::*;
 use mavlink::MavHeader;
 use std::net::UdpSocket;
@@ -52,6 +52,8 @@ pub struct GcsBench {
     socket: UdpSocket,
     vehicle: Option<std::net::SocketAddr>,
     seq: u8,
+    /// Frames received but not looked at yet (a datagram may carry several).
+    unread: std::collections::VecDeque<MavMessage>,
 }
 
 impl GcsBench {
@@ -59,7 +61,7 @@ impl GcsBench {
     pub fn listen(instance: u16) -> std::io::Result<Self> {
         let socket = UdpSocket::bind(("127.0.0.1", 14540 + instance))?;
         socket.set_read_timeout(Some(Duration::from_secs(2)))?;
-        Ok(Self { socket, vehicle: None, seq: 0 })
+        Ok(Self { socket, vehicle: None, seq: 0, unread: Default::default() })
     }
 
     fn send(&mut self, msg: &MavMessage) -> std::io::Result<()> {
@@ -72,17 +74,20 @@ impl GcsBench {
     /// Waits for a message matching `pick`.
     fn wait<T>(&mut self, limit: Duration, mut pick: impl FnMut(&MavMessage) -> Option<T>) -> std::io::Result<T> {
         let deadline = Instant::now() + limit;
-        let mut buf = [0u8; 2048];
-        while Instant::now() < deadline {
-            let Ok((n, from)) = self.socket.recv_from(&mut buf) else { continue };
-            self.vehicle.get_or_insert(from);
-            for (_, m) in parse_datagram(&buf[..n]).frames {
+        let mut buf = [0u8; 4096];
+        loop {
+            while let Some(m) = self.unread.pop_front() {
                 if let Some(t) = pick(&m) {
                     return Ok(t);
                 }
             }
+            if Instant::now() >= deadline {
+                return Err(std::io::Error::new(std::io::ErrorKind::TimedOut, "no answer"));
+            }
+            let Ok((n, from)) = self.socket.recv_from(&mut buf) else { continue };
+            self.vehicle.get_or_insert(from);
+            self.unread.extend(parse_datagram(&buf[..n]).frames.into_iter().map(|(_, m)| m));
         }
-        Err(std::io::Error::new(std::io::ErrorKind::TimedOut, "no answer"))
     }
 
     pub fn wait_heartbeat(&mut self) -> std::io::Result<()> {

@@ -23,43 +23,102 @@ pub fn default_plant_binary() -> PathBuf {
     exe.parent().unwrap_or(Path::new(".")).join("sitl")
 }
 
-/// When this executable runs from the workspace's own `target/` directory (`cargo run`), makes
-/// sure the plant binary beside it is built and current, so one `cargo run -- sim` starts the
-/// whole SITL on a fresh checkout.
-pub fn ensure_plant_built(binary: &Path) -> anyhow::Result<()> {
-    let workspace = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let Some(dir) = binary.parent() else { return Ok(()) };
-    let profile = dir.file_name().and_then(|n| n.to_str()).unwrap_or("");
-    if !dir.starts_with(workspace.join("target")) || !workspace.join("Cargo.toml").exists() {
-        return Ok(());
-    }
-    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
-    let mut cmd = Command::new(cargo);
-    cmd.current_dir(workspace).args(["build", "--quiet", "-p", "sitl", "--bin", "sitl"]);
-    match profile {
-        "release" => {
-            cmd.arg("--release");
-        }
-        "debug" => {}
-        other => {
-            cmd.args(["--profile", other]);
-        }
-    }
-    let status = cmd.status().map_err(|e| anyhow::anyhow!("building the plant with cargo: {e}"))?;
-    if !status.success() {
-        anyhow::bail!("building the plant failed ({status})");
-    }
-    Ok(())
+/// Whether `autopilot sim` may build the plant.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Build {
+    /// Build it (visibly) when this executable runs from the workspace's `target/` and the
+    /// plant binary is missing or older than its sources.
+    IfStale,
+    /// Never build (`--no-build`): a missing binary is an error.
+    Never,
 }
 
-/// Pins this thread (and the children it spawns afterwards) to one core.
-pub fn pin_to_core(core: usize) -> anyhow::Result<()> {
-    let ids = core_affinity::get_core_ids().unwrap_or_default();
-    let id = ids.into_iter().find(|c| c.id == core).ok_or_else(|| anyhow::anyhow!("--pin {core}: no such core"))?;
-    if !core_affinity::set_for_current(id) {
-        anyhow::bail!("--pin {core}: could not set the CPU affinity");
+/// The crates the plant binary is built from, relative to the workspace.
+const PLANT_CRATES: [&str; 3] = ["sitl", "sitl/hil", "sitl/plant"];
+
+/// Why the plant binary needs a build, if it does: missing, or older than a source file or
+/// manifest of the plant crates, or the workspace's manifest and lock file.
+pub fn stale_reason(binary: &Path, workspace: &Path) -> Option<String> {
+    let Ok(built) = std::fs::metadata(binary).and_then(|m| m.modified()) else {
+        return Some(format!("{} does not exist", binary.display()));
+    };
+    let mut newest: Option<(std::time::SystemTime, PathBuf)> = None;
+    let mut visit: Vec<PathBuf> = PLANT_CRATES.iter().map(|c| workspace.join(c).join("src")).collect();
+    let mut files = vec![workspace.join("Cargo.toml"), workspace.join("Cargo.lock")];
+    files.extend(PLANT_CRATES.iter().map(|c| workspace.join(c).join("Cargo.toml")));
+    while let Some(dir) = visit.pop() {
+        let Ok(entries) = std::fs::read_dir(&dir) else { continue };
+        for e in entries.flatten() {
+            let path = e.path();
+            if path.is_dir() {
+                visit.push(path);
+            } else if path.extension().is_some_and(|x| x == "rs") {
+                files.push(path);
+            }
+        }
     }
-    Ok(())
+    for f in files {
+        if let Ok(t) = std::fs::metadata(&f).and_then(|m| m.modified()) {
+            if newest.as_ref().is_none_or(|(n, _)| t > *n) {
+                newest = Some((t, f));
+            }
+        }
+    }
+    match newest {
+        Some((t, f)) if t > built => Some(format!("{} changed after it was built", f.display())),
+        _ => None,
+    }
+}
+
+/// Makes sure the plant binary exists. When this executable runs from the workspace's own
+/// `target/` directory (`cargo run`) and the plant is missing or stale, builds it with cargo,
+/// saying so on stdout and showing cargo's own progress (including "Blocking waiting for
+/// file lock" when another cargo holds the build directory): never a silent wait.
+pub fn ensure_plant_built(binary: &Path, build: Build) -> anyhow::Result<()> {
+    let workspace = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let in_workspace = binary.parent().is_some_and(|d| d.starts_with(workspace.join("target")))
+        && workspace.join("Cargo.toml").exists();
+    let reason = if in_workspace { stale_reason(binary, workspace) } else { None };
+    match (build, reason) {
+        (Build::Never, _) | (_, None) => {
+            if !binary.exists() {
+                anyhow::bail!(
+                    "the plant binary {} is missing: build it with `cargo build --release` (or pass --sitl-bin)",
+                    binary.display()
+                );
+            }
+            Ok(())
+        }
+        (Build::IfStale, Some(why)) => {
+            let profile = binary.parent().and_then(|d| d.file_name()).and_then(|n| n.to_str()).unwrap_or("");
+            let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+            let mut cmd = Command::new(cargo);
+            cmd.current_dir(workspace).args(["build", "-p", "sitl", "--bin", "sitl"]);
+            match profile {
+                "release" => {
+                    cmd.arg("--release");
+                }
+                "debug" => {}
+                other => {
+                    cmd.args(["--profile", other]);
+                }
+            }
+            crate::runtime::say(&format!(
+                "autopilot: building the plant ({why}): cargo build -p sitl --bin sitl{} (--no-build skips this)",
+                if profile == "release" { " --release" } else { "" }
+            ));
+            let status = cmd.status().map_err(|e| anyhow::anyhow!("building the plant with cargo: {e}"))?;
+            if !status.success() {
+                anyhow::bail!("building the plant failed ({status}); build it with `cargo build --release`");
+            }
+            Ok(())
+        }
+    }
+}
+
+/// Pins this thread (and the threads and children it starts afterwards) to one core.
+pub fn pin_to_core(core: usize) -> anyhow::Result<()> {
+    hil::transport::pin_to_cpu(core).map_err(|e| anyhow::anyhow!("--pin {core}: {e}"))
 }
 
 /// Starts the plant process.
@@ -95,6 +154,7 @@ pub fn stop_plant(child: &mut Child) {
         return;
     }
     // SAFETY: kill(2) with a pid we spawned and a valid signal number has no memory effects.
+    // A failure means the child has already exited, which the loop below sees.
     unsafe {
         libc::kill(child.id() as libc::pid_t, libc::SIGTERM);
     }
@@ -105,8 +165,10 @@ pub fn stop_plant(child: &mut Child) {
         }
         std::thread::sleep(std::time::Duration::from_millis(10));
     }
-    let _ = child.kill();
-    let _ = child.wait();
+    // Already gone is fine: the point is that it is gone.
+    if child.kill().is_ok() && child.wait().is_err() {
+        tracing::warn!("autopilot: the plant did not stop");
+    }
 }
 
 /// Owns the plant process and stops it when dropped.

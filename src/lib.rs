@@ -1,6 +1,13 @@
 //! The autopilot: flight-control math of the paper ([`control`]), the vehicle's state machine
-//! ([`flight`]), parameters ([`params`]), MAVLink links ([`link`]) and the in-process experiment
-//! harness that reproduces the paper's simulation study ([`experiment`]).
+//! ([`flight`]), the lockstep step ([`pilot`]), state estimation ([`estimator`]), parameters
+//! ([`params`], [`tuning`]), MAVLink links ([`link`]) with the process around them
+//! ([`runtime`], [`launcher`]), and the in-process experiment harness that reproduces the
+//! paper's simulation study ([`experiment`]).
+//!
+//! What may use what: `control` is pure math (nalgebra only: no I/O, no clocks, no async);
+//! `flight` uses `control`; `link` never does control math; `experiment` flies the `plant`
+//! crate in process; the `hil` crate is the wire contract shared with the plant process, which
+//! this crate never links.
 
 pub mod bench;
 pub mod control;
@@ -8,10 +15,10 @@ pub mod estimator;
 pub mod experiment;
 pub mod flight;
 pub mod fsutil;
-pub mod geo;
 pub mod launcher;
 pub mod link;
 pub mod params;
 pub mod pilot;
 pub mod runtime;
+pub mod steplog;
 pub mod tuning;

@@ -5,13 +5,13 @@ use autopilot::experiment::study::{run_study, StudyOptions};
 use autopilot::experiment::Variant;
 use autopilot::flight::plan::Plan;
 use autopilot::flight::Action;
-use autopilot::geo::Home;
 use autopilot::link::personality::Personality;
-use autopilot::params::{self, ParamStore};
+use autopilot::params::{self, Param, ParamStore};
 use autopilot::{launcher, runtime};
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
+use hil::geo::Home;
 use std::sync::Arc;
 
 #[derive(Parser)]
@@ -54,30 +54,73 @@ struct VehicleArgs {
     params_save: PathBuf,
 }
 
+/// `autopilot sim`'s own options.
+#[derive(clap::Args)]
+struct SimArgs {
+    /// Real time x N, or `max` for as fast as possible.
+    #[arg(long, default_value = "1")]
+    speed: String,
+    /// Plant scenario (TOML).
+    #[arg(long, value_name = "FILE")]
+    scenario: Option<PathBuf>,
+    /// Seed of the plant's random processes (overrides the scenario's).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Pin both processes to this CPU core (otherwise they wait for each other spinning
+    /// briefly, which is faster on a machine with two or more cores).
+    #[arg(long, value_name = "CORE")]
+    pin: Option<usize>,
+    /// CSV of the plant's ground truth at every step.
+    #[arg(long, value_name = "FILE")]
+    plant_log: Option<PathBuf>,
+    /// The plant binary (default: `sitl` next to this executable).
+    #[arg(long, value_name = "PATH")]
+    sitl_bin: Option<PathBuf>,
+    /// Never build the plant, even when `cargo run` finds it missing or stale.
+    #[arg(long)]
+    no_build: bool,
+}
+
+/// `autopilot repro`'s options.
+#[derive(clap::Args)]
+struct ReproArgs {
+    /// Output directory (report.md, summary.json, csv/, plots/).
+    #[arg(long, default_value = "repro")]
+    out: PathBuf,
+    /// Continuous-mode RK4 step, s (reference 1e-5).
+    #[arg(long, default_value_t = 1e-5)]
+    dt: f64,
+    /// Sampled-mode controller period, s.
+    #[arg(long, default_value_t = 1e-4)]
+    ts: f64,
+    /// Plant RK4 substeps per sample in sampled mode.
+    #[arg(long, default_value_t = 10)]
+    substeps: u32,
+    /// Scenarios to run (1, 2).
+    #[arg(long, value_delimiter = ',', default_values_t = [1u8, 2])]
+    scenario: Vec<u8>,
+    /// Controllers: ecaa, new, new-exact, asmc, pid.
+    #[arg(long, value_delimiter = ',', default_value = "ecaa,new,new-exact,asmc,pid")]
+    controllers: Vec<String>,
+    /// Desired yaw 0.2 sin(0.5 t) instead of the paper's implicit 0 (meaningful r fitness).
+    #[arg(long)]
+    yaw_sine: bool,
+    /// Skip the PNG/SVG figures.
+    #[arg(long)]
+    no_plots: bool,
+    /// Skip the CSV time series.
+    #[arg(long)]
+    no_csv: bool,
+}
+
 #[derive(Subcommand)]
 enum Command {
-    /// Build-free SITL: start the plant process and fly it (ready for a ground station).
+    /// The whole SITL: start the plant process and fly it (ready for a ground station).
     Sim {
         #[command(flatten)]
         vehicle: VehicleArgs,
-        /// Real time x N, or `max` for as fast as possible.
-        #[arg(long, default_value = "1")]
-        speed: String,
-        /// Plant scenario (TOML).
-        #[arg(long, value_name = "FILE")]
-        scenario: Option<PathBuf>,
-        /// Seed of the plant's random processes (overrides the scenario's).
-        #[arg(long)]
-        seed: Option<u64>,
-        /// Pin both processes to this CPU core (fastest lockstep on a small machine).
-        #[arg(long, value_name = "CORE")]
-        pin: Option<usize>,
-        /// CSV of the plant's ground truth at every step.
-        #[arg(long, value_name = "FILE")]
-        plant_log: Option<PathBuf>,
-        /// The plant binary (default: `sitl` next to this executable).
-        #[arg(long, value_name = "PATH")]
-        sitl_bin: Option<PathBuf>,
+        #[command(flatten)]
+        sim: SimArgs,
     },
     /// Measurement clients for scripts/bench_*.sh.
     Bench {
@@ -93,35 +136,7 @@ enum Command {
         sim: Option<std::net::SocketAddr>,
     },
     /// Reproduce the paper's simulation study in process (Tables 2-5, Figures 3-12).
-    Repro {
-        /// Output directory (report.md, summary.json, csv/, plots/).
-        #[arg(long, default_value = "repro")]
-        out: PathBuf,
-        /// Continuous-mode RK4 step, s (reference 1e-5).
-        #[arg(long, default_value_t = 1e-5)]
-        dt: f64,
-        /// Sampled-mode controller period, s.
-        #[arg(long, default_value_t = 1e-4)]
-        ts: f64,
-        /// Plant RK4 substeps per sample in sampled mode.
-        #[arg(long, default_value_t = 10)]
-        substeps: u32,
-        /// Scenarios to run (1, 2).
-        #[arg(long, value_delimiter = ',', default_values_t = [1u8, 2])]
-        scenario: Vec<u8>,
-        /// Controllers: ecaa, new, new-exact, asmc, pid.
-        #[arg(long, value_delimiter = ',', default_value = "ecaa,new,new-exact,asmc,pid")]
-        controllers: Vec<String>,
-        /// Desired yaw 0.2 sin(0.5 t) instead of the paper's implicit 0 (meaningful r fitness).
-        #[arg(long)]
-        yaw_sine: bool,
-        /// Skip the PNG/SVG figures.
-        #[arg(long)]
-        no_plots: bool,
-        /// Skip the CSV time series.
-        #[arg(long)]
-        no_csv: bool,
-    },
+    Repro(ReproArgs),
 }
 
 #[derive(Subcommand)]
@@ -184,20 +199,35 @@ fn stop_flag() -> anyhow::Result<Arc<AtomicBool>> {
     Ok(stop)
 }
 
-fn default_plant(instance: u16) -> std::net::SocketAddr {
-    std::net::SocketAddr::from(([127, 0, 0, 1], 4560 + instance))
+fn default_plant(instance: u16) -> anyhow::Result<std::net::SocketAddr> {
+    let port = hil::ports::sim_port(instance).ok_or_else(|| anyhow::anyhow!("--instance {instance} is too large"))?;
+    Ok(std::net::SocketAddr::from(([127, 0, 0, 1], port)))
 }
 
-fn main() -> anyhow::Result<()> {
-    match Cli::parse().command {
-        Command::Bench { what: BenchKind::UdpFloor { n, pin } } => {
+/// Log lines go to stderr through a bounded, lossy queue and a writer thread, so a slow or
+/// closed stderr never stalls or stops the lockstep thread. The guard flushes on exit.
+fn init_logging() -> tracing_appender::non_blocking::WorkerGuard {
+    let (writer, guard) = tracing_appender::non_blocking(std::io::stderr());
+    tracing_subscriber::fmt()
+        .with_writer(writer)
+        .with_ansi(false)
+        .without_time()
+        .with_level(false)
+        .with_target(false)
+        .init();
+    guard
+}
+
+fn bench(what: BenchKind) -> anyhow::Result<()> {
+    match what {
+        BenchKind::UdpFloor { n, pin } => {
             if let Some(core) = pin {
                 launcher::pin_to_core(core)?;
             }
             let (rate, p50, p99) = autopilot::bench::udp_floor(n)?;
             println!("udp floor: {rate:.0} round trips/s, rtt p50 {p50:.1} us, p99 {p99:.1} us");
         }
-        Command::Bench { what: BenchKind::Gcs { instance, n } } => {
+        BenchKind::Gcs { instance, n } => {
             let mut b = autopilot::bench::GcsBench::listen(instance)?;
             b.wait_heartbeat()?;
             let mut downloads = Vec::new();
@@ -212,77 +242,94 @@ fn main() -> anyhow::Result<()> {
             println!("gcs: full parameter download ({count} params) p50 {d50:.2} ms, max of 20 {d99:.2} ms");
             println!("gcs: command round trip p50 {p50:.0} us, p99 {p99:.0} us, mean {mean:.0} us ({n} commands)");
         }
-        Command::Run { vehicle, sim } => {
-            let opts = run_options(&vehicle, sim.unwrap_or_else(|| default_plant(vehicle.instance)))?;
-            runtime::run(opts, stop_flag()?, || false)?;
-        }
-        Command::Sim { vehicle, speed, scenario, seed, pin, plant_log, sitl_bin } => {
-            if speed != "max" && !speed.parse::<f64>().is_ok_and(|s| s.is_finite() && s > 0.0) {
-                bail!("--speed must be a positive number or `max`");
-            }
-            let opts = run_options(&vehicle, default_plant(vehicle.instance))?;
-            if let Some(core) = pin {
-                launcher::pin_to_core(core)?;
-            }
-            let stop = stop_flag()?;
-            let binary = match sitl_bin {
-                Some(b) => b,
-                None => {
-                    let b = launcher::default_plant_binary();
-                    launcher::ensure_plant_built(&b)?;
-                    b
-                }
-            };
-            let child = launcher::spawn_plant(&launcher::PlantOptions {
-                binary,
-                instance: vehicle.instance,
-                speed,
-                rate_hz: opts.params.get("RATE_LOOP_HZ") as u32,
-                scenario,
-                seed,
-                log: plant_log,
-                max_time: vehicle.max_time,
-            })?;
-            // Stops the plant however this scope is left (including a panic).
-            let mut plant = launcher::PlantGuard(child);
-            runtime::run(opts, stop, || matches!(plant.0.try_wait(), Ok(Some(_))))?;
-        }
-        Command::Repro { out, dt, ts, substeps, scenario, controllers, yaw_sine, no_plots, no_csv } => {
-            if !(dt.is_finite() && dt > 0.0 && ts.is_finite() && ts > 0.0) || substeps == 0 {
-                bail!("--dt, --ts and --substeps must be positive");
-            }
-            if let Some(s) = scenario.iter().find(|s| **s != 1 && **s != 2) {
-                bail!("--scenario {s}: the paper has scenarios 1 and 2");
-            }
-            let variants = controllers
-                .iter()
-                .map(|c| {
-                    Variant::from_name(c).ok_or_else(|| {
-                        anyhow::anyhow!("--controllers: unknown controller `{c}` (ecaa, new, new-exact, asmc, pid)")
-                    })
-                })
-                .collect::<anyhow::Result<Vec<_>>>()?;
-            let opts = StudyOptions {
-                out,
-                dt,
-                ts,
-                substeps,
-                scenarios: scenario,
-                variants,
-                yaw_sine,
-                plots: !no_plots,
-                csv: !no_csv,
-            };
-            let started = std::time::Instant::now();
-            let study = run_study(&opts)?;
-            println!("{}", study.report);
-            println!(
-                "wrote {} files under {} in {:.1} s",
-                study.files.len(),
-                opts.out.display(),
-                started.elapsed().as_secs_f64()
-            );
-        }
     }
     Ok(())
+}
+
+fn sim(vehicle: VehicleArgs, a: SimArgs) -> anyhow::Result<()> {
+    if a.speed != "max" && !a.speed.parse::<f64>().is_ok_and(|s| s.is_finite() && s > 0.0) {
+        bail!("--speed must be a positive number or `max`");
+    }
+    let opts = run_options(&vehicle, default_plant(vehicle.instance)?)?;
+    if let Some(core) = a.pin {
+        launcher::pin_to_core(core)?;
+    }
+    let stop = stop_flag()?;
+    let binary = match a.sitl_bin {
+        Some(b) => b,
+        None => {
+            let b = launcher::default_plant_binary();
+            let build = if a.no_build { launcher::Build::Never } else { launcher::Build::IfStale };
+            launcher::ensure_plant_built(&b, build)?;
+            b
+        }
+    };
+    let child = launcher::spawn_plant(&launcher::PlantOptions {
+        binary,
+        instance: vehicle.instance,
+        speed: a.speed,
+        rate_hz: opts.params.get(Param::RATE_LOOP_HZ) as u32,
+        scenario: a.scenario,
+        seed: a.seed,
+        log: a.plant_log,
+        max_time: vehicle.max_time,
+    })?;
+    // Stops the plant however this scope is left (including a panic).
+    let mut plant = launcher::PlantGuard(child);
+    runtime::run(opts, stop, || matches!(plant.0.try_wait(), Ok(Some(_))))
+}
+
+fn repro(a: ReproArgs) -> anyhow::Result<()> {
+    if !(a.dt.is_finite() && a.dt > 0.0 && a.ts.is_finite() && a.ts > 0.0) || a.substeps == 0 {
+        bail!("--dt, --ts and --substeps must be positive");
+    }
+    if let Some(s) = a.scenario.iter().find(|s| **s != 1 && **s != 2) {
+        bail!("--scenario {s}: the paper has scenarios 1 and 2");
+    }
+    let variants = a
+        .controllers
+        .iter()
+        .map(|c| {
+            Variant::from_name(c).ok_or_else(|| {
+                anyhow::anyhow!("--controllers: unknown controller `{c}` (ecaa, new, new-exact, asmc, pid)")
+            })
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let opts = StudyOptions {
+        out: a.out,
+        dt: a.dt,
+        ts: a.ts,
+        substeps: a.substeps,
+        scenarios: a.scenario,
+        variants,
+        yaw_sine: a.yaw_sine,
+        plots: !a.no_plots,
+        csv: !a.no_csv,
+    };
+    let started = std::time::Instant::now();
+    let study = run_study(&opts)?;
+    println!("{}", study.report);
+    println!(
+        "wrote {} files under {} in {:.1} s",
+        study.files.len(),
+        opts.out.display(),
+        started.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+fn main() -> anyhow::Result<()> {
+    let _logging = init_logging();
+    match Cli::parse().command {
+        Command::Bench { what } => bench(what),
+        Command::Run { vehicle, sim } => {
+            let plant = match sim {
+                Some(addr) => addr,
+                None => default_plant(vehicle.instance)?,
+            };
+            runtime::run(run_options(&vehicle, plant)?, stop_flag()?, || false)
+        }
+        Command::Sim { vehicle, sim: args } => sim(vehicle, args),
+        Command::Repro(args) => repro(args),
+    }
 }

@@ -8,29 +8,13 @@ use crate::control::rate::{RateInput, RateLaw};
 use crate::control::{Cascade, CascadeOutput, CascadeState, Measurement, V3};
 use crate::flight::plan::Plan;
 use crate::flight::{Action, Command, Flight, FlightLimits, Mode, Phase};
-use crate::params::ParamStore;
+use crate::params::{Param, ParamStore};
 use crate::tuning::control_config;
-
-/// What goes to the actuators for one step.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum ActuatorCommand {
-    /// Disarmed or idle: nothing spins.
-    Off,
-    /// Normalized rotor commands, PX4 quad-X order.
-    Motors([f64; 4]),
-    /// Total thrust (N) and body torque in the paper's FLU frame (N·m), for the ideal-wrench plant.
-    Wrench { thrust: f64, torque: V3 },
-}
-
-impl ActuatorCommand {
-    pub fn armed(&self) -> bool {
-        !matches!(self, ActuatorCommand::Off)
-    }
-}
+use hil::Actuation;
 
 /// Parameters that the running loop cannot take while armed (the plant's rate and the
 /// actuator encoding are fixed for a flight).
-const FIXED_WHILE_ARMED: [&str; 3] = ["RATE_LOOP_HZ", "HIL_ACT_MODE", "POS_LOOP_HZ"];
+const FIXED_WHILE_ARMED: [Param; 3] = [Param::RATE_LOOP_HZ, Param::HIL_ACT_MODE, Param::POS_LOOP_HZ];
 
 /// The vehicle: parameters, flight state machine, controllers.
 pub struct Pilot {
@@ -48,6 +32,9 @@ pub struct Pilot {
     /// The last measurement and controller output (telemetry reads these).
     pub last_measurement: Option<Measurement>,
     pub last_output: Option<CascadeOutput>,
+    /// What happened that the operator should hear of (plan steps refused), for the shell to
+    /// log; drained with [`Pilot::take_notices`].
+    notices: Vec<String>,
 }
 
 /// The per-step settings of the loop.
@@ -60,28 +47,33 @@ struct Loops {
 }
 
 fn loops_of(p: &ParamStore) -> Loops {
-    let rate_hz = p.get("RATE_LOOP_HZ");
+    let rate_hz = p.get(Param::RATE_LOOP_HZ);
     Loops {
         rate_hz,
-        divider: (rate_hz / p.get("POS_LOOP_HZ")).round().max(1.0) as u64,
-        wrench: p.get("HIL_ACT_MODE") as i32 == 1,
+        divider: (rate_hz / p.get(Param::POS_LOOP_HZ)).round().max(1.0) as u64,
+        wrench: p.get(Param::HIL_ACT_MODE) as i32 == 1,
     }
 }
 
 fn limits_of(p: &ParamStore) -> FlightLimits {
     FlightLimits {
-        takeoff_speed: p.get("MPC_TKO_SPEED"),
-        land_speed: p.get("MPC_LAND_SPEED"),
-        cruise_speed: p.get("MPC_XY_CRUISE"),
-        accel: p.get("MPC_ACC_HOR"),
-        rtl_altitude: p.get("RTL_RETURN_ALT"),
-        setpoint_timeout: p.get("COM_OF_LOSS_T"),
-        hold_before_land: p.get("COM_OBL_LAND_T"),
+        takeoff_speed: p.get(Param::MPC_TKO_SPEED),
+        land_speed: p.get(Param::MPC_LAND_SPEED),
+        cruise_speed: p.get(Param::MPC_XY_CRUISE),
+        accel: p.get(Param::MPC_ACC_HOR),
+        rtl_altitude: p.get(Param::RTL_RETURN_ALT),
+        setpoint_timeout: p.get(Param::COM_OF_LOSS_T),
+        hold_before_land: p.get(Param::COM_OBL_LAND_T),
+        disarm_after_landing: p.get(Param::COM_DISARM_LAND),
     }
 }
 
 fn mixer_of(p: &ParamStore) -> Mixer {
-    Mixer { arm_length: p.get("MIX_ARM_LEN"), max_thrust: p.get("MIX_THR_MAX"), yaw_moment_ratio: p.get("MIX_YAW_KM") }
+    Mixer {
+        arm_length: p.get(Param::MIX_ARM_LEN),
+        max_thrust: p.get(Param::MIX_THR_MAX),
+        yaw_moment_ratio: p.get(Param::MIX_YAW_KM),
+    }
 }
 
 impl Pilot {
@@ -99,7 +91,18 @@ impl Pilot {
             last_time_usec: None,
             last_measurement: None,
             last_output: None,
+            notices: Vec::new(),
         }
+    }
+
+    /// What the operator should hear of since the last call.
+    pub fn take_notices(&mut self) -> Vec<String> {
+        std::mem::take(&mut self.notices)
+    }
+
+    /// True when [`Self::take_notices`] has something.
+    pub fn has_notices(&self) -> bool {
+        !self.notices.is_empty()
     }
 
     pub fn params(&self) -> &ParamStore {
@@ -146,14 +149,14 @@ impl Pilot {
 
     /// Checks and sets a parameter, applying it to the running controllers. A change of the rate
     /// controller in flight hands over bumplessly (the new law starts from the last torque).
-    pub fn set_param(&mut self, name: &str, value: f64) -> Result<f64, String> {
-        let (_, q) = ParamStore::check(name, value, None).map_err(|e| e.to_string())?;
-        if self.armed() && FIXED_WHILE_ARMED.contains(&name) && q != self.params.get(name) {
-            return Err(format!("{name} cannot change while armed"));
+    pub fn set_param(&mut self, param: Param, value: f64) -> Result<f64, String> {
+        let q = ParamStore::check(param, value, None).map_err(|e| e.to_string())?;
+        if self.armed() && FIXED_WHILE_ARMED.contains(&param) && q != self.params.get(param) {
+            return Err(format!("{} cannot change while armed", param.name()));
         }
         let old_kind = self.cascade.config.rate_kind;
         let mut next = self.params.clone();
-        next.set(name, q).map_err(|e| e.to_string())?;
+        next.set(param, q).map_err(|e| e.to_string())?;
         let config = control_config(&next);
         self.params = next;
         self.mixer = mixer_of(&self.params);
@@ -180,7 +183,7 @@ impl Pilot {
     }
 
     /// One lockstep step at `time_usec` with the state `m`.
-    pub fn step(&mut self, time_usec: u64, m: &Measurement) -> ActuatorCommand {
+    pub fn step(&mut self, time_usec: u64, m: &Measurement) -> Actuation {
         let ts = match self.last_time_usec {
             Some(prev) if time_usec > prev => (time_usec - prev) as f64 * 1e-6,
             _ => 1.0 / self.loops.rate_hz,
@@ -190,7 +193,7 @@ impl Pilot {
         let t = time_usec as f64 * 1e-6;
         for a in self.plan.due(t) {
             if let Err(why) = self.flight.apply(&a, t, m) {
-                eprintln!("autopilot: plan step {a:?} at t = {t:.3} s refused: {why}");
+                self.notices.push(format!("plan step {a:?} at t = {t:.3} s refused: {why}"));
             }
         }
         let (reference, attitude) = match self.flight.update(t, m) {
@@ -198,7 +201,7 @@ impl Pilot {
                 self.control = None;
                 self.held_outer = None;
                 self.last_output = None;
-                return ActuatorCommand::Off;
+                return Actuation::Off;
             }
             Command::Track(r) => (r, None),
             Command::Attitude { euler, thrust } => {
@@ -220,10 +223,10 @@ impl Pilot {
         let c = self.cascade.inner_sample(&o, m, state, ts);
         self.last_output = Some(c);
         if self.loops.wrench {
-            ActuatorCommand::Wrench { thrust: c.thrust, torque: c.torque }
+            Actuation::Wrench { thrust: c.thrust, torque: c.torque }
         } else {
             let motors = self.mixer.mix(c.thrust, &c.torque);
-            ActuatorCommand::Motors([motors[0], motors[1], motors[2], motors[3]])
+            Actuation::Motors([motors[0], motors[1], motors[2], motors[3]])
         }
     }
 
@@ -250,7 +253,7 @@ mod tests {
         }
         let before = p.last_output.unwrap().torque;
         for kind in [RateKind::Pid, RateKind::NewScheme, RateKind::Ecaa] {
-            p.set_param("RATE_CTRL", kind.index() as f64).unwrap();
+            p.set_param(Param::RATE_CTRL, kind.index() as f64).unwrap();
             // Same input, new law: the first torque equals the last one.
             let state = p.control.unwrap();
             let o = p.last_output.unwrap();
@@ -265,8 +268,8 @@ mod tests {
         let mut p = Pilot::new(ParamStore::default(), Plan::default());
         p.step(0, &Measurement::default());
         p.apply(&Action::Arm).unwrap();
-        assert!(p.set_param("RATE_LOOP_HZ", 2000.0).is_err());
-        assert_eq!(p.params().get("RATE_LOOP_HZ"), 1000.0);
-        assert!(p.set_param("AC_K1_P", 30.0).is_ok());
+        assert!(p.set_param(Param::RATE_LOOP_HZ, 2000.0).is_err());
+        assert_eq!(p.params().get(Param::RATE_LOOP_HZ), 1000.0);
+        assert!(p.set_param(Param::AC_K1_P, 30.0).is_ok());
     }
 }

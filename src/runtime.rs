@@ -1,24 +1,40 @@
-//! The autopilot process: one thread, synchronous on the arrival of each HIL step. Between
-//! steps (and while the plant is silent) it serves the ground-station links, which never block.
+//! The autopilot process. The lockstep thread (this one) waits for each HIL step, runs the
+//! pilot, answers, and serves the ground-station core between steps; the GCS sockets live on
+//! the I/O thread ([`crate::link::io`]), which wakes this one when frames arrive.
+//!
+//! Nothing here blocks on anything but the plant's socket: log lines go through a bounded,
+//! lossy queue to their writer thread (`tracing-appender`), the step CSV through a bounded
+//! queue to its own ([`crate::steplog`]), outgoing frames and file work through the I/O
+//! thread's queue.
 
 use crate::estimator::ground_truth::GroundTruth;
 use crate::estimator::StateEstimator;
 use crate::flight::plan::Plan;
-use crate::geo::Home;
-use crate::link::gcs::GcsLink;
-use crate::link::ground::GroundStation;
+use crate::link::ground::outbox::status_text;
+use crate::link::ground::{Effect, GroundStation, Outbox};
+use crate::link::io::{Inbound, Io, IoConfig};
 use crate::link::personality::Personality;
 use crate::link::sim::{SimEvent, SimLink};
-use crate::link::telemetry;
 use crate::params::ParamStore;
-use crate::pilot::{ActuatorCommand, Pilot};
-use mavlink::dialects::common::*;
+use crate::pilot::Pilot;
+use crate::steplog::StepLog;
+use hil::geo::Home;
+use hil::Actuation;
+use mavlink::dialects::common::MavSeverity;
 use std::io::Write;
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
+
+/// The longest one wait for the plant lasts before the loop looks at its timers.
+const POLL_TIMEOUT: Duration = Duration::from_millis(5);
+/// While spinning (a free-running plant), telemetry is handed to the I/O thread at most this
+/// often: one wake-up of that thread per batch instead of one per step.
+const TELEMETRY_BATCH: Duration = Duration::from_millis(5);
+/// Heartbeats to the ground stations on wall time while no plant drives simulated time.
+const WALL_HEARTBEAT: Duration = Duration::from_secs(1);
 
 /// What the autopilot process needs.
 pub struct RunOptions {
@@ -37,173 +53,77 @@ pub struct RunOptions {
     pub params_file: PathBuf,
 }
 
-/// A thread that waits on the GCS sockets and, when one becomes readable, sends a one-byte
-/// datagram to the simulator link's socket: the main loop's blocking read returns and serves the
-/// ground station. (The main thread does all reading and all protocol work.)
-struct Watcher {
-    addr: SocketAddr,
-    pending: Arc<AtomicBool>,
-}
-
-impl Watcher {
-    fn start(fds: Vec<std::os::fd::RawFd>, target: SocketAddr, stop: Arc<AtomicBool>) -> std::io::Result<Self> {
-        let socket = std::net::UdpSocket::bind("127.0.0.1:0")?;
-        let addr = socket.local_addr()?;
-        let pending = Arc::new(AtomicBool::new(false));
-        let p = pending.clone();
-        std::thread::Builder::new().name("gcs-watcher".into()).spawn(move || {
-            let mut set: Vec<libc::pollfd> =
-                fds.iter().map(|&fd| libc::pollfd { fd, events: libc::POLLIN, revents: 0 }).collect();
-            while !stop.load(Ordering::Relaxed) {
-                if p.load(Ordering::Acquire) {
-                    // Woken already: wait for the main loop to drain the sockets.
-                    std::thread::sleep(Duration::from_micros(50));
-                    continue;
-                }
-                // SAFETY: `set` is a valid, exclusively borrowed pollfd array during the call.
-                let n = unsafe { libc::poll(set.as_mut_ptr(), set.len() as libc::nfds_t, 100) };
-                if n > 0 && !p.swap(true, Ordering::AcqRel) {
-                    let _ = socket.send_to(&[0], target);
-                }
-            }
-        })?;
-        Ok(Self { addr, pending })
-    }
-
-    /// The main loop has read everything that was waiting.
-    fn drained(&self) {
-        self.pending.store(false, Ordering::Release);
-    }
-}
-
 /// A line on stdout; a closed stdout (the reader went away) is not an error of the flight.
-fn say(line: &str) {
+pub fn say(line: &str) {
     let mut out = std::io::stdout().lock();
-    let _ = writeln!(out, "{line}").and_then(|_| out.flush());
+    if writeln!(out, "{line}").and_then(|()| out.flush()).is_err() {
+        tracing::debug!("stdout is closed");
+    }
 }
 
-/// Runs until `stop` is set, `max_time` of simulated time has passed, or `plant_gone` says the
-/// plant process (when we started it) has exited.
-pub fn run(opts: RunOptions, stop: Arc<AtomicBool>, mut plant_gone: impl FnMut() -> bool) -> anyhow::Result<()> {
-    let mut sim = SimLink::connect(opts.plant)?;
-    let mut gcs = GcsLink::bind(opts.instance, 1)?;
-    let mut estimator = GroundTruth::new(opts.home);
-    let mut pilot = Pilot::new(opts.params, opts.plan);
-    let mut ground = GroundStation::new(opts.personality, opts.home, opts.params_file.clone());
-    let mut log = match &opts.log {
-        Some(p) => Some(std::io::BufWriter::new(std::fs::File::create(p)?)),
-        None => None,
-    };
-    if let Some(l) = log.as_mut() {
-        writeln!(l, "t,x,y,z,vx,vy,vz,phi,theta,psi,p,q,r,thrust,tau_p,tau_q,tau_r,p_d,q_d,r_d")?;
+/// Frames waiting for the I/O thread.
+struct Pending {
+    outbox: Outbox,
+    /// A reply is waiting: hand over now.
+    urgent: bool,
+    since: Instant,
+}
+
+impl Pending {
+    fn new() -> Self {
+        Self { outbox: Outbox::default(), urgent: false, since: Instant::now() }
     }
-    let addrs: Vec<String> = gcs.local_addrs().iter().map(|a| a.to_string()).collect();
-    say(&format!(
-        "autopilot: simulator {} (from {}), GCS links {} -> udp 127.0.0.1:14550 and 127.0.0.1:{}",
-        opts.plant,
-        sim.local_addr()?,
-        addrs.join(", "),
-        14540 + opts.instance.min(9)
-    ));
-    let mut last_gcs_poll = Instant::now();
-    let watcher = Watcher::start(gcs.raw_fds(), sim.local_addr()?, stop.clone())?;
-    sim.set_waker(watcher.addr);
-    let mut last_wall_heartbeat = Instant::now() - Duration::from_secs(2);
-    let mut sim_time_usec: u64 = 0;
-    // (wall, sim µs) of the first and the last step, for the speed factor.
-    let mut span: Option<(Instant, u64)> = None;
-    let mut last_step = (Instant::now(), 0u64);
-    while !stop.load(Ordering::Relaxed) {
-        // One blocking read per step on the plant's socket; a ground station's datagram wakes
-        // this read through the watcher thread, so commands are served at once.
-        let event = sim.poll(&mut estimator, Duration::from_millis(5));
-        let gcs_ready = matches!(event, SimEvent::Wake);
-        match event {
-            SimEvent::Step { time_usec } => {
-                sim_time_usec = time_usec;
-                let now = Instant::now();
-                span.get_or_insert((now, time_usec));
-                last_step = (now, time_usec);
-                let cmd = match estimator.estimate(time_usec) {
-                    Some(m) => pilot.step(time_usec, &m),
-                    None => ActuatorCommand::Off,
+
+    fn add(&mut self, out: Outbox, urgent: bool) {
+        if self.outbox.frames.is_empty() {
+            self.since = Instant::now();
+        }
+        self.urgent |= urgent;
+        self.outbox.extend(out);
+    }
+
+    /// Hands frames, effects and log lines over when due (`now`: replies waiting, or the loop
+    /// is not spinning and would only add latency by holding them).
+    fn flush(&mut self, io: &Io, ground: &mut GroundStation, now: bool) {
+        for line in self.outbox.log.drain(..) {
+            tracing::warn!("autopilot: {line}");
+        }
+        for effect in self.outbox.effects.drain(..) {
+            if let Err(effect) = io.effect(effect) {
+                let ack = match effect {
+                    Effect::SaveParams { ack, .. } | Effect::LoadParams { ack, .. } => ack,
                 };
-                sim.answer(time_usec, &cmd);
-                if let (Some(l), Some(m)) = (log.as_mut(), pilot.last_measurement) {
-                    let o = pilot.last_output.unwrap_or_default();
-                    let t = time_usec as f64 * 1e-6;
-                    let v = [m.position, m.velocity, m.euler, m.rates];
-                    let mut row = t.to_string();
-                    for x in v
-                        .iter()
-                        .flat_map(|v| v.iter())
-                        .chain(std::iter::once(&o.thrust))
-                        .chain(o.torque.iter())
-                        .chain(o.rate_command.iter())
-                    {
-                        row.push(',');
-                        row.push_str(&x.to_string());
-                    }
-                    writeln!(l, "{row}")?;
-                }
-                for id in ground.telemetry.due(time_usec) {
-                    if let Some(m) = telemetry::build(id, &pilot, &ground.home, ground.personality) {
-                        gcs.broadcast(&m);
-                    }
-                }
-                if opts.max_time.is_some_and(|m| time_usec as f64 * 1e-6 >= m) {
-                    break;
-                }
-            }
-            SimEvent::Reset { time_usec } => {
-                eprintln!(
-                    "autopilot: simulator restarted (time {time_usec} us < {sim_time_usec} us); resuming the flight"
-                );
-                gcs.status_text(MavSeverity::MAV_SEVERITY_WARNING, "Simulator restarted, resuming");
-                pilot.simulator_reset();
-                estimator.reset();
-                ground.telemetry.rebase();
-                sim_time_usec = 0;
-            }
-            SimEvent::LinkLost => {
-                eprintln!("autopilot: lost link to the simulator at t = {:.3} s", sim_time_usec as f64 * 1e-6);
-                gcs.status_text(MavSeverity::MAV_SEVERITY_CRITICAL, "Simulator link lost");
-            }
-            SimEvent::LinkRegained => {
-                eprintln!("autopilot: simulator link regained");
-                gcs.status_text(MavSeverity::MAV_SEVERITY_INFO, "Simulator link regained");
-            }
-            SimEvent::Wake => {}
-            SimEvent::Idle => {
-                if plant_gone() {
-                    eprintln!("autopilot: the plant process has exited");
-                    break;
-                }
+                let refused = ground.params_saved(Err("the I/O thread has stopped".into()), ack);
+                self.outbox.frames.extend(refused.frames);
             }
         }
+        if self.outbox.frames.is_empty() {
+            return;
+        }
+        if now || self.urgent || self.since.elapsed() >= TELEMETRY_BATCH {
+            io.send(std::mem::take(&mut self.outbox.frames));
+            self.urgent = false;
+        }
+    }
+}
+
+/// Speed-factor bookkeeping: (wall, sim µs) of the first and the last step.
+#[derive(Default)]
+struct Span {
+    first: Option<(Instant, u64)>,
+    last: Option<(Instant, u64)>,
+}
+
+impl Span {
+    fn step(&mut self, time_usec: u64) {
         let now = Instant::now();
-        if sim.is_lost() && now - last_wall_heartbeat >= Duration::from_secs(1) {
-            // Without a plant, simulated time stands still: keep the GCS link alive on wall time.
-            last_wall_heartbeat = now;
-            gcs.broadcast(&telemetry::heartbeat(&pilot, ground.personality));
-        }
-        if gcs_ready || now - last_gcs_poll >= Duration::from_millis(1) {
-            last_gcs_poll = now;
-            let incoming = gcs.poll();
-            watcher.drained();
-            for inc in incoming {
-                ground.handle(&mut gcs, &mut pilot, inc);
-            }
-            if std::mem::take(&mut ground.heartbeat_now) {
-                gcs.broadcast(&telemetry::heartbeat(&pilot, ground.personality));
-            }
-        }
+        self.first.get_or_insert((now, time_usec));
+        self.last = Some((now, time_usec));
     }
-    if let Some(l) = log.as_mut() {
-        l.flush()?;
-    }
-    if let Some((w0, s0)) = span {
-        let (sim_s, wall_s) = ((last_step.1 - s0) as f64 * 1e-6, (last_step.0 - w0).as_secs_f64());
+
+    fn report(&self) {
+        let (Some((w0, s0)), Some((w1, s1))) = (self.first, self.last) else { return };
+        let (sim_s, wall_s) = (s1.saturating_sub(s0) as f64 * 1e-6, (w1 - w0).as_secs_f64());
         if wall_s > 0.0 {
             say(&format!(
                 "autopilot: simulated {sim_s:.3} s in {wall_s:.3} s of wall time: speed factor {:.1}",
@@ -211,10 +131,153 @@ pub fn run(opts: RunOptions, stop: Arc<AtomicBool>, mut plant_gone: impl FnMut()
             ));
         }
     }
-    let c = sim.counters;
-    eprintln!(
-        "autopilot: stopped; steps {}, duplicate steps {}, malformed sim datagrams {}, foreign {}, simulator resets {}, malformed GCS datagrams {}",
-        c.steps, c.duplicates, c.malformed, c.foreign, c.resets, gcs.counters.malformed
+}
+
+/// The lockstep thread's state.
+struct Vehicle {
+    sim: SimLink,
+    io: Io,
+    estimator: GroundTruth,
+    pilot: Pilot,
+    ground: GroundStation,
+    log: Option<StepLog>,
+    pending: Pending,
+    span: Span,
+    sim_time_usec: u64,
+}
+
+impl Vehicle {
+    /// One HIL step; false when `max_time` is reached.
+    fn step(&mut self, time_usec: u64, max_time: Option<f64>) -> bool {
+        self.sim_time_usec = time_usec;
+        self.span.step(time_usec);
+        let cmd = match self.estimator.estimate(time_usec) {
+            Some(m) => self.pilot.step(time_usec, &m),
+            None => Actuation::Off,
+        };
+        self.sim.answer(time_usec, &cmd);
+        if let (Some(log), Some(m)) = (self.log.as_mut(), self.pilot.last_measurement) {
+            log.row(time_usec, &m, &self.pilot.last_output.unwrap_or_default());
+        }
+        let mut out = Outbox::default();
+        self.ground.telemetry_due(&self.pilot, time_usec, &mut out);
+        if self.pilot.has_notices() {
+            out.log.extend(self.pilot.take_notices());
+        }
+        self.pending.add(out, false);
+        !max_time.is_some_and(|m| time_usec as f64 * 1e-6 >= m)
+    }
+
+    fn event(&mut self, severity: MavSeverity, text: &str, log: &str) {
+        let mut out = Outbox::default();
+        out.broadcast(status_text(severity, text));
+        tracing::warn!("autopilot: {log}");
+        self.pending.add(out, true);
+    }
+
+    /// Everything the I/O thread has brought.
+    fn serve_ground_stations(&mut self) {
+        while let Ok(inbound) = self.io.inbox.try_recv() {
+            let out = match inbound {
+                Inbound::Frame(f) => self.ground.handle(&mut self.pilot, f),
+                Inbound::ParamsSaved { result, ack } => self.ground.params_saved(result, ack),
+                Inbound::ParamsLoaded { result, ack } => self.ground.params_loaded(&mut self.pilot, result, ack),
+            };
+            self.pending.add(out, true);
+        }
+    }
+
+    fn flush(&mut self, now: bool) {
+        self.pending.flush(&self.io, &mut self.ground, now);
+    }
+}
+
+/// Runs until `stop` is set, `max_time` of simulated time has passed, or `plant_gone` says the
+/// plant process (when we started it) has exited.
+pub fn run(opts: RunOptions, stop: Arc<AtomicBool>, mut plant_gone: impl FnMut() -> bool) -> anyhow::Result<()> {
+    let mut sim = SimLink::connect(opts.plant)?;
+    let io = Io::start(IoConfig { instance: opts.instance, system_id: 1, waker: Arc::new(sim.waker()?) })?;
+    say(&format!(
+        "autopilot: simulator {} (from {}), GCS links {}",
+        opts.plant,
+        sim.local_addr()?,
+        io.endpoints.join(", ")
+    ));
+    let log = opts.log.as_deref().map(StepLog::create).transpose()?;
+    let mut v = Vehicle {
+        sim,
+        io,
+        estimator: GroundTruth::new(opts.home),
+        pilot: Pilot::new(opts.params, opts.plan),
+        ground: GroundStation::new(opts.personality, opts.home, opts.params_file.clone()),
+        log,
+        pending: Pending::new(),
+        span: Span::default(),
+        sim_time_usec: 0,
+    };
+    let mut last_wall_heartbeat = Instant::now() - WALL_HEARTBEAT * 2;
+    while !stop.load(Ordering::Relaxed) {
+        let inbox = &v.io.inbox;
+        let event = v.sim.poll(&mut v.estimator, POLL_TIMEOUT, || !inbox.is_empty());
+        match event {
+            SimEvent::Step { time_usec } => {
+                if !v.step(time_usec, opts.max_time) {
+                    break;
+                }
+            }
+            SimEvent::Reset { time_usec } => {
+                let log = format!(
+                    "simulator restarted (time {time_usec} us < {} us); resuming the flight",
+                    v.sim_time_usec
+                );
+                v.event(MavSeverity::MAV_SEVERITY_WARNING, "Simulator restarted, resuming", &log);
+                v.pilot.simulator_reset();
+                v.estimator.reset();
+                v.ground.telemetry.rebase();
+                v.sim_time_usec = 0;
+            }
+            SimEvent::LinkLost => {
+                let log = format!("lost link to the simulator at t = {:.3} s", v.sim_time_usec as f64 * 1e-6);
+                v.event(MavSeverity::MAV_SEVERITY_CRITICAL, "Simulator link lost", &log);
+            }
+            SimEvent::LinkRegained => {
+                v.event(MavSeverity::MAV_SEVERITY_INFO, "Simulator link regained", "simulator link regained");
+            }
+            SimEvent::Wake => {}
+            SimEvent::Idle => {
+                if plant_gone() {
+                    tracing::warn!("autopilot: the plant process has exited");
+                    break;
+                }
+            }
+        }
+        v.serve_ground_stations();
+        if v.sim.is_lost() && last_wall_heartbeat.elapsed() >= WALL_HEARTBEAT {
+            // Without a plant, simulated time stands still: keep the GCS links alive on wall time.
+            last_wall_heartbeat = Instant::now();
+            let mut out = Outbox::default();
+            out.broadcast(v.ground.heartbeat(&v.pilot));
+            v.pending.add(out, true);
+        }
+        let spinning = v.sim.spinning();
+        v.flush(!spinning);
+    }
+    v.flush(true);
+    v.span.report();
+    let c = v.sim.counters;
+    let (received, malformed, sent, dropped) = v.io.counters.snapshot();
+    tracing::info!(
+        "autopilot: stopped; steps {}, duplicate steps {}, malformed sim datagrams {}, foreign {}, simulator resets {}, \
+         GCS frames in {received}, malformed GCS datagrams {malformed}, frames out {sent}, dropped {dropped}",
+        c.steps,
+        c.duplicates,
+        c.malformed,
+        c.foreign,
+        c.resets
     );
+    v.io.shutdown();
+    if let Some(log) = v.log {
+        log.finish()?;
+    }
     Ok(())
 }

@@ -4,84 +4,79 @@
 use crate::control::rate::{AsmcLaw, Chi, Drho3, RateKind};
 use crate::control::thrust::{DragVelocity, ThrustMode};
 use crate::control::{ControlConfig, V3};
-use crate::params::ParamStore;
+use crate::params::{Param, ParamStore};
+use Param as P;
 
-fn axes(s: &ParamStore, prefix: &str, suffixes: [&str; 3]) -> V3 {
-    V3::new(
-        s.get(&format!("{prefix}{}", suffixes[0])),
-        s.get(&format!("{prefix}{}", suffixes[1])),
-        s.get(&format!("{prefix}{}", suffixes[2])),
-    )
+/// One gain per axis (p, q, r or x, y, z).
+fn axes(s: &ParamStore, params: [Param; 3]) -> V3 {
+    V3::new(s.get(params[0]), s.get(params[1]), s.get(params[2]))
 }
 
-fn pqr(s: &ParamStore, prefix: &str) -> V3 {
-    axes(s, prefix, ["_P", "_Q", "_R"])
-}
-
-fn xyz(s: &ParamStore, prefix: &str) -> V3 {
-    axes(s, prefix, ["_X", "_Y", "_Z"])
-}
-
+/// A parameter whose value 0 means "off".
 fn optional(v: f64) -> Option<f64> {
     (v > 0.0).then_some(v)
+}
+
+fn flag(s: &ParamStore, p: Param) -> bool {
+    s.get(p) as i32 == 1
 }
 
 /// The controller configuration the parameters describe.
 pub fn control_config(s: &ParamStore) -> ControlConfig {
     let mut c = ControlConfig {
-        rate_kind: RateKind::from_index(s.get("RATE_CTRL") as i32).unwrap_or_default(),
+        rate_kind: RateKind::from_index(s.get(P::RATE_CTRL) as i32).unwrap_or_default(),
         ..Default::default()
     };
-    let inertia = xyz(s, "AC_I");
-    let chi = optional(s.get("AC_CHI_EPS")).map_or(Chi::Sign, Chi::Sat);
-    let (k1, k2) = (pqr(s, "AC_K1"), pqr(s, "AC_K2"));
+    let inertia = axes(s, [P::AC_I_X, P::AC_I_Y, P::AC_I_Z]);
+    let chi = optional(s.get(P::AC_CHI_EPS)).map_or(Chi::Sign, Chi::Sat);
+    let (k1, k2) = (axes(s, [P::AC_K1_P, P::AC_K1_Q, P::AC_K1_R]), axes(s, [P::AC_K2_P, P::AC_K2_Q, P::AC_K2_R]));
     c.ecaa.k1 = k1;
     c.ecaa.k2 = k2;
-    c.ecaa.gamma1 = pqr(s, "ECAA_G1");
-    c.ecaa.gamma2 = pqr(s, "ECAA_G2");
-    c.ecaa.gamma3 = pqr(s, "ECAA_G3");
+    c.ecaa.gamma1 = axes(s, [P::ECAA_G1_P, P::ECAA_G1_Q, P::ECAA_G1_R]);
+    c.ecaa.gamma2 = axes(s, [P::ECAA_G2_P, P::ECAA_G2_Q, P::ECAA_G2_R]);
+    c.ecaa.gamma3 = axes(s, [P::ECAA_G3_P, P::ECAA_G3_Q, P::ECAA_G3_R]);
     c.ecaa.inertia_guess = inertia;
     c.ecaa.chi = chi;
-    c.ecaa.w3_floor = optional(s.get("ECAA_W3_MIN"));
+    c.ecaa.w3_floor = optional(s.get(P::ECAA_W3_MIN));
     c.new_scheme.k1 = k1;
     c.new_scheme.k2 = k2;
-    c.new_scheme.lambda1 = pqr(s, "NEW_L1");
-    c.new_scheme.lambda2 = pqr(s, "NEW_L2");
-    c.new_scheme.lambda3 = pqr(s, "NEW_L3");
+    c.new_scheme.lambda1 = axes(s, [P::NEW_L1_P, P::NEW_L1_Q, P::NEW_L1_R]);
+    c.new_scheme.lambda2 = axes(s, [P::NEW_L2_P, P::NEW_L2_Q, P::NEW_L2_R]);
+    c.new_scheme.lambda3 = axes(s, [P::NEW_L3_P, P::NEW_L3_Q, P::NEW_L3_R]);
     c.new_scheme.inertia_guess = inertia;
     c.new_scheme.chi = chi;
-    c.new_scheme.drho3 = match s.get("NEW_DRHO3") as i32 {
+    c.new_scheme.drho3 = match s.get(P::NEW_DRHO3) as i32 {
         1 => Drho3::ExactOwnAxis,
         2 => Drho3::Full,
         _ => Drho3::Paper,
     };
-    c.new_scheme.w3_floor = optional(s.get("NEW_W3_MIN"));
-    c.asmc.c = pqr(s, "ASMC_C");
-    c.asmc.gamma = V3::repeat(s.get("ASMC_GAMMA"));
-    c.asmc.eps = V3::repeat(s.get("ASMC_EPS"));
-    c.asmc.mu = V3::repeat(s.get("ASMC_MU"));
-    c.asmc.gain0 = V3::repeat(s.get("ASMC_K0"));
-    c.asmc.law = if s.get("ASMC_LAW") as i32 == 1 { AsmcLaw::Huang } else { AsmcLaw::Plestan };
-    c.asmc.boundary_layer = optional(s.get("ASMC_PHI"));
+    c.new_scheme.w3_floor = optional(s.get(P::NEW_W3_MIN));
+    c.asmc.c = axes(s, [P::ASMC_C_P, P::ASMC_C_Q, P::ASMC_C_R]);
+    c.asmc.gamma = V3::repeat(s.get(P::ASMC_GAMMA));
+    c.asmc.eps = V3::repeat(s.get(P::ASMC_EPS));
+    c.asmc.mu = V3::repeat(s.get(P::ASMC_MU));
+    c.asmc.gain0 = V3::repeat(s.get(P::ASMC_K0));
+    c.asmc.law = if flag(s, P::ASMC_LAW) { AsmcLaw::Huang } else { AsmcLaw::Plestan };
+    c.asmc.boundary_layer = optional(s.get(P::ASMC_PHI));
     c.asmc.inertia_nominal = inertia;
-    c.pid.kp = pqr(s, "PID_P");
-    c.pid.ki = pqr(s, "PID_I");
-    c.pid.kd = pqr(s, "PID_D");
-    c.pid.derivative_filter = s.get("PID_D_TF");
-    c.pid.integral_limit = s.get("PID_I_LIM");
+    c.pid.kp = axes(s, [P::PID_P_P, P::PID_P_Q, P::PID_P_R]);
+    c.pid.ki = axes(s, [P::PID_I_P, P::PID_I_Q, P::PID_I_R]);
+    c.pid.kd = axes(s, [P::PID_D_P, P::PID_D_Q, P::PID_D_R]);
+    c.pid.derivative_filter = s.get(P::PID_D_TF);
+    c.pid.integral_limit = s.get(P::PID_I_LIM);
     c.pid.inertia_nominal = inertia;
-    c.position.kp = xyz(s, "PD_KP");
-    c.position.kd = xyz(s, "PD_KD");
-    c.attitude.k_eta = V3::new(s.get("ATT_K_ROLL"), s.get("ATT_K_PITCH"), s.get("ATT_K_YAW"));
-    c.attitude.filter_time = s.get("ATT_TF");
-    c.attitude.feedforward = s.get("ATT_FF") != 0.0;
-    c.drag_velocity = if s.get("CTRL_DRAG_VEL") as i32 == 1 { DragVelocity::Desired } else { DragVelocity::Actual };
-    c.thrust = if s.get("CTRL_THR_MODE") as i32 == 1 { ThrustMode::Norm } else { ThrustMode::Projection };
-    c.min_thrust = (s.get("CTRL_THR_MIN") >= 0.0).then(|| s.get("CTRL_THR_MIN"));
-    c.model.mass = s.get("VEH_MASS");
-    c.model.drag = s.get("VEH_DRAG");
-    c.model.gravity = s.get("VEH_GRAVITY");
-    c.max_tilt = Some(s.get("MPC_TILTMAX_AIR").to_radians());
+    c.position.kp = axes(s, [P::PD_KP_X, P::PD_KP_Y, P::PD_KP_Z]);
+    c.position.kd = axes(s, [P::PD_KD_X, P::PD_KD_Y, P::PD_KD_Z]);
+    c.attitude.k_eta = axes(s, [P::ATT_K_ROLL, P::ATT_K_PITCH, P::ATT_K_YAW]);
+    c.attitude.filter_time = s.get(P::ATT_TF);
+    c.attitude.feedforward = s.get(P::ATT_FF) != 0.0;
+    c.drag_velocity = if flag(s, P::CTRL_DRAG_VEL) { DragVelocity::Desired } else { DragVelocity::Actual };
+    c.thrust = if flag(s, P::CTRL_THR_MODE) { ThrustMode::Norm } else { ThrustMode::Projection };
+    c.min_thrust = (s.get(P::CTRL_THR_MIN) >= 0.0).then(|| s.get(P::CTRL_THR_MIN));
+    c.model.mass = s.get(P::VEH_MASS);
+    c.model.drag = s.get(P::VEH_DRAG);
+    c.model.gravity = s.get(P::VEH_GRAVITY);
+    c.max_tilt = Some(s.get(P::MPC_TILTMAX_AIR).to_radians());
     c
 }
 

@@ -3,8 +3,8 @@
 
 mod common;
 
-use autopilot::link::frame::encode;
 use common::*;
+use hil::datagram::encode;
 use mavlink::dialects::common::*;
 use mavlink::MavHeader;
 use std::io::{BufRead, BufReader};
@@ -116,6 +116,8 @@ fn garbage_datagrams_change_nothing_but_counters() {
     assert!(clean == dirty, "the truth logs differ");
     assert_eq!(counter(&clean_plant, "garbage"), 0);
     assert_eq!(counter(&dirty_plant, "garbage"), 2500, "every datagram sent to the plant is counted as garbage");
-    assert_eq!(counter(&dirty_ap, "foreign"), 2500, "every datagram to the sim socket is counted");
+    // The autopilot's sim socket is connected to the plant: the kernel drops datagrams from
+    // anyone else before they reach the lockstep thread.
+    assert_eq!(counter(&dirty_ap, "foreign"), 0, "datagrams from another address never reach the sim link");
     assert_eq!(counter(&dirty_ap, "malformed GCS datagrams"), 5000, "every datagram to the GCS ports is counted");
 }

@@ -3,7 +3,7 @@
 
 mod common;
 
-use autopilot::link::frame::{encode, parse_datagram};
+use hil::datagram::{encode, parse_datagram};
 use common::*;
 use mavlink::dialects::common::*;
 use mavlink::MavHeader;
@@ -14,6 +14,8 @@ struct Gcs {
     socket: UdpSocket,
     vehicle: SocketAddr,
     seq: u8,
+    /// Frames received but not looked at yet (a datagram may carry several).
+    unread: std::collections::VecDeque<MavMessage>,
 }
 
 fn name16(s: &str) -> mavlink::types::CharArray<16> {
@@ -32,7 +34,7 @@ impl Gcs {
             assert!(start.elapsed() < Duration::from_secs(20), "no heartbeat");
             if let Ok((n, from)) = socket.recv_from(&mut buf) {
                 if parse_datagram(&buf[..n]).frames.iter().any(|(_, m)| matches!(m, MavMessage::HEARTBEAT(_))) {
-                    return Gcs { socket, vehicle: from, seq: 0 };
+                    return Gcs { socket, vehicle: from, seq: 0, unread: Default::default() };
                 }
             }
         }
@@ -51,11 +53,10 @@ impl Gcs {
         mut pick: impl FnMut(&MavMessage) -> Option<T>,
     ) -> (Option<T>, Vec<String>) {
         let mut texts = Vec::new();
-        let mut buf = [0u8; 2048];
+        let mut buf = [0u8; 4096];
         let start = Instant::now();
-        while start.elapsed() < limit {
-            let Ok((n, _)) = self.socket.recv_from(&mut buf) else { continue };
-            for (_, m) in parse_datagram(&buf[..n]).frames {
+        loop {
+            while let Some(m) = self.unread.pop_front() {
                 if let MavMessage::STATUSTEXT(t) = &m {
                     texts.push(t.text.to_str().unwrap_or("").trim_end_matches('\0').to_string());
                 }
@@ -63,8 +64,13 @@ impl Gcs {
                     return (Some(v), texts);
                 }
             }
+            if start.elapsed() >= limit {
+                return (None, texts);
+            }
+            if let Ok((n, _)) = self.socket.recv_from(&mut buf) {
+                self.unread.extend(parse_datagram(&buf[..n]).frames.into_iter().map(|(_, m)| m));
+            }
         }
-        (None, texts)
     }
 
     fn command(&mut self, command: MavCmd, p: [f32; 7]) -> MavResult {

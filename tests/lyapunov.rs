@@ -4,8 +4,8 @@
 
 use autopilot::control::rate::{gyroscopic, Ecaa, RateInput, RateLaw, RateState};
 use autopilot::control::V3;
-use sitl::integrator::{rk4_step, OdeState};
-use sitl::vehicle::AttitudeWeights;
+use plant::integrator::{rk4_step, OdeState};
+use plant::vehicle::AttitudeWeights;
 
 #[derive(Clone, Copy)]
 struct Loop {

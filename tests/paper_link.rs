@@ -13,7 +13,7 @@ use autopilot::experiment::{paper_run, simulate, Mode, Variant};
 use common::*;
 use std::time::Duration;
 
-fn scenario_toml(x0: &sitl::PlantState) -> String {
+fn scenario_toml(x0: &plant::PlantState) -> String {
     let v = |a: &nalgebra::Vector3<f64>| format!("[{:?}, {:?}, {:?}]", a.x, a.y, a.z);
     format!(
         "name = \"paper scenario 1 through the link\"\ndt = 1e-5\nground = false\n\

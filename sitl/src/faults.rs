@@ -17,7 +17,8 @@
 //! time t_k satisfies t_k ≥ T (within 1 ns, so that T = k·dt is not lost to rounding). Several
 //! motor faults on one rotor multiply.
 
-use crate::scenario::ScenarioError;
+use plant::scenario::invalid;
+use plant::ScenarioError;
 use serde::{Deserialize, Serialize};
 
 /// Tolerance on fault times, s.
@@ -46,10 +47,6 @@ impl Default for FaultEffects {
     fn default() -> Self {
         Self { motor_efficiency: [1.0; 4], gps_lost: false }
     }
-}
-
-fn invalid(field: String, reason: impl Into<String>) -> ScenarioError {
-    ScenarioError::Invalid { field, reason: reason.into() }
 }
 
 fn time_field(field: String, t: f64) -> Result<(), ScenarioError> {

@@ -18,30 +18,32 @@
 //! 5. Without an answer within `timeout` it resends step k's datagrams byte for byte (they
 //!    are cached) and counts a `resend`. Time never advances without an answer.
 
-use crate::controls;
 use crate::pacing::{Pacer, Speed};
-use crate::plant::ActuatorInput;
-use crate::rotors::ActuatorModel;
 use crate::sim::Simulation;
 use crate::truth_log::TruthLog;
-use crate::udp;
+use hil::actuation::{is_wrench, Actuation};
+use hil::datagram::{append, for_each_frame};
+use hil::ports::SIM_COMPONENT_ID;
+use hil::transport::{LockstepSocket, Received, Spin, SPIN_BUDGET};
 use mavlink::dialects::common::MavMessage;
-use mavlink::error::MessageReadError;
-use mavlink::{MavHeader, MavlinkReader};
+use mavlink::MavHeader;
+use nalgebra::Vector4;
+use plant::rotors::ActuatorModel;
+use plant::ActuatorInput;
 use std::fmt;
-use std::io::{self, ErrorKind, Write};
-use std::net::{SocketAddr, UdpSocket};
+use std::io::{self, Write};
+use std::net::SocketAddr;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 /// MAVLink system id of the simulated vehicle's sensors.
 pub const SYSTEM_ID: u32 = 1;
-/// MAVLink component id of the simulator (a component id in the user range, not used by PX4).
-pub const COMPONENT_ID: u8 = 51;
-/// Default UDP port; instance i listens on `BASE_PORT + i` (PX4's simulator port).
-pub const BASE_PORT: u16 = 4560;
 /// Poll period while idle, and the longest the server blocks without checking for a stop.
 pub const POLL: Duration = Duration::from_millis(100);
+/// How long a `--speed max` plant polls for the answer before blocking: long against the
+/// autopilot's few µs of work, short enough that a stalled autopilot costs no CPU.
+const MAX_SPEED_SPIN: Duration = Duration::from_millis(2);
+const _: () = assert!(MAX_SPEED_SPIN.as_nanos() > SPIN_BUDGET.as_nanos());
 /// Largest datagram read (bigger ones are truncated and counted as garbage unless a frame fits).
 const RX_BUFFER: usize = 65_536;
 
@@ -78,14 +80,16 @@ pub struct Counters {
     pub garbage: u64,
     /// Valid frames of other message types, or from an address that is not the peer.
     pub other: u64,
+    /// Sends the kernel refused (the step is resent after the timeout).
+    pub send_errors: u64,
 }
 
 impl fmt::Display for Counters {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(
             f,
-            "steps={} resends={} stale={} garbage={} other={}",
-            self.steps, self.resends, self.stale, self.garbage, self.other
+            "steps={} resends={} stale={} garbage={} other={} send_errors={}",
+            self.steps, self.resends, self.stale, self.garbage, self.other, self.send_errors
         )
     }
 }
@@ -106,9 +110,9 @@ impl StepDatagrams {
     }
 
     fn push(&mut self, msg: &MavMessage) {
-        let header = MavHeader { system_id: SYSTEM_ID, component_id: COMPONENT_ID, sequence: self.sequence };
+        let header = MavHeader { system_id: SYSTEM_ID, component_id: SIM_COMPONENT_ID, sequence: self.sequence };
         self.sequence = self.sequence.wrapping_add(1);
-        mavlink::write_v2_msg(&mut self.bytes, header, msg).expect("writing to a Vec cannot fail");
+        append(&mut self.bytes, header, msg);
         self.ends[self.count] = self.bytes.len();
         self.count += 1;
     }
@@ -127,33 +131,25 @@ impl StepDatagrams {
 
 /// What one received datagram amounts to.
 #[derive(Debug, Default)]
-struct Received {
-    answer: Option<ActuatorInput>,
+struct Classified {
+    answer: Option<Actuation>,
     wrench: bool,
     new_peer: bool,
 }
 
-/// Calls `f` for every valid MAVLink 1/2 frame in one datagram; returns how many there were.
-pub fn for_each_frame(datagram: &[u8], mut f: impl FnMut(MavHeader, MavMessage)) -> usize {
-    // Capacity 0 = one frame's worth (280 bytes); the default would zero 16 KiB per datagram.
-    let mut reader = MavlinkReader::with_capacity(0, datagram);
-    let mut n = 0;
-    loop {
-        match reader.read_any_message::<MavMessage>() {
-            Ok((h, m)) => {
-                n += 1;
-                f(h, m);
-            }
-            // A CRC-valid frame that does not decode (bad enum value): skip it.
-            Err(MessageReadError::Parse(_)) => continue,
-            Err(MessageReadError::Io(_)) => return n,
-        }
+/// The plant's input for what the autopilot commands: disarmed is zero rotor commands (which
+/// the ideal-wrench plant maps to zero thrust and torque).
+pub fn plant_input(a: Actuation) -> ActuatorInput {
+    match a {
+        Actuation::Off => ActuatorInput::Motors(Vector4::zeros()),
+        Actuation::Motors(m) => ActuatorInput::Motors(Vector4::from(m)),
+        Actuation::Wrench { thrust, torque } => ActuatorInput::Wrench { thrust, torque },
     }
 }
 
 /// The lockstep server (see the module docs).
 pub struct LockstepServer {
-    socket: UdpSocket,
+    socket: LockstepSocket,
     sim: Simulation,
     cfg: LinkConfig,
     peer: Option<SocketAddr>,
@@ -161,7 +157,6 @@ pub struct LockstepServer {
     pacer: Pacer,
     tx: StepDatagrams,
     rx: Vec<u8>,
-    socket_timeout: Duration,
     log: Option<TruthLog<Box<dyn Write + Send>>>,
     warned_wrench: bool,
 }
@@ -169,8 +164,8 @@ pub struct LockstepServer {
 impl LockstepServer {
     /// Binds `addr` for `sim`.
     pub fn bind(addr: SocketAddr, sim: Simulation, cfg: LinkConfig) -> io::Result<Self> {
-        let socket = UdpSocket::bind(addr)?;
-        socket.set_read_timeout(Some(POLL))?;
+        // Only a free-running plant spins while it waits for the answer ([`Self::await_answer`]).
+        let socket = LockstepSocket::bind(addr, cfg.speed == Speed::Max)?;
         Ok(Self {
             socket,
             sim,
@@ -180,7 +175,6 @@ impl LockstepServer {
             pacer: Pacer::new(cfg.speed),
             tx: StepDatagrams::default(),
             rx: vec![0; RX_BUFFER],
-            socket_timeout: POLL,
             log: None,
             warned_wrench: false,
         })
@@ -255,8 +249,7 @@ impl LockstepServer {
             if stop.load(Ordering::Relaxed) {
                 return Ok(false);
             }
-            self.set_socket_timeout(POLL)?;
-            if let Some((n, src)) = self.receive()? {
+            if let Some((n, src)) = self.receive(POLL)? {
                 // Not an answer: step 0 has not been sent yet.
                 self.classify(n, src, u64::MAX);
             }
@@ -277,15 +270,18 @@ impl LockstepServer {
     }
 
     /// Sends the cached datagrams of the current step to the peer, in one system call where
-    /// possible ([`udp::send_batch`]). Send errors are not fatal: a lost step is resent after
-    /// the timeout.
-    fn send_step(&self) {
+    /// possible ([`LockstepSocket::send_batch`]). A failed send is counted, not fatal: the step
+    /// is resent after the timeout.
+    fn send_step(&mut self) {
         let Some(peer) = self.peer else { return };
-        if self.cfg.split {
+        let sent = if self.cfg.split {
             let (slices, n) = self.tx.slices();
-            let _ = udp::send_batch(&self.socket, &slices[..n], peer);
+            self.socket.send_batch(&slices[..n], peer)
         } else {
-            let _ = self.socket.send_to(&self.tx.bytes, peer);
+            self.socket.send_to(&self.tx.bytes, peer).map(|_| ())
+        };
+        if sent.is_err() {
+            self.counters.send_errors += 1;
         }
     }
 
@@ -307,8 +303,7 @@ impl LockstepServer {
                 deadline = now + self.cfg.timeout;
                 continue;
             }
-            self.set_socket_timeout(deadline - now)?;
-            let Some((n, src)) = self.receive()? else { continue };
+            let Some((n, src)) = self.receive(deadline - now)? else { continue };
             let r = self.classify(n, src, time_usec);
             if r.new_peer {
                 // A restarted autopilot: give it the current step now, without catching up.
@@ -316,54 +311,39 @@ impl LockstepServer {
                 self.send_step();
                 deadline = Instant::now() + self.cfg.timeout;
             }
-            if let Some(input) = r.answer {
+            if let Some(answer) = r.answer {
                 if r.wrench && !self.warned_wrench && self.sim.plant().actuator().model == ActuatorModel::Rotors {
                     self.warned_wrench = true;
                     eprintln!("sitl: warning: wrench-mode controls on a rotor plant: the rotors get no command");
                 }
-                return Ok(Some((input, resent)));
+                return Ok(Some((plant_input(answer), resent)));
             }
         }
     }
 
-    /// One datagram, or `None` on a read timeout.
-    fn receive(&mut self) -> io::Result<Option<(usize, SocketAddr)>> {
-        match self.socket.recv_from(&mut self.rx) {
-            Ok(r) => Ok(Some(r)),
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    ErrorKind::WouldBlock
-                        | ErrorKind::TimedOut
-                        | ErrorKind::Interrupted
-                        | ErrorKind::ConnectionRefused
-                        | ErrorKind::ConnectionReset
-                ) =>
-            {
-                Ok(None)
-            }
-            Err(e) => Err(e),
+    /// One datagram within `timeout`, or `None`. A free-running plant (`--speed max`) spins
+    /// for the answer up to [`MAX_SPEED_SPIN`], so the autopilot's own short spins always
+    /// find it awake; a plant behind its pace spins adaptively; one on schedule only blocks.
+    fn receive(&mut self, timeout: Duration) -> io::Result<Option<(usize, SocketAddr)>> {
+        let spin = if self.cfg.speed == Speed::Max {
+            Spin::Fixed(MAX_SPEED_SPIN)
+        } else if self.pacer.behind() {
+            Spin::Adaptive { peer_fast: true }
+        } else {
+            Spin::Fixed(Duration::ZERO)
+        };
+        match self.socket.recv(&mut self.rx, timeout, spin, || false)? {
+            Received::Datagram(n, src) => Ok(Some((n, src))),
+            Received::Woken | Received::TimedOut => Ok(None),
         }
-    }
-
-    /// Sets the socket's read timeout to `want` (clamped to [1 ms, POLL]) unless it is
-    /// already within 1 ms of it: no system call on the usual path.
-    fn set_socket_timeout(&mut self, want: Duration) -> io::Result<()> {
-        let want = want.clamp(Duration::from_millis(1), POLL);
-        let diff = want.abs_diff(self.socket_timeout);
-        if diff > Duration::from_millis(1) {
-            self.socket.set_read_timeout(Some(want))?;
-            self.socket_timeout = want;
-        }
-        Ok(())
     }
 
     /// Parses datagram `rx[..n]` from `src` and updates the peer and the counters.
-    fn classify(&mut self, n: usize, src: SocketAddr, time_usec: u64) -> Received {
-        let mut r = Received::default();
+    fn classify(&mut self, n: usize, src: SocketAddr, time_usec: u64) -> Classified {
+        let mut r = Classified::default();
         let mut peer = self.peer;
         let counters = &mut self.counters;
-        let frames = for_each_frame(&self.rx[..n], |_, msg| {
+        let on_message = |_, msg| {
             if peer != Some(src) {
                 if peer.is_none() || matches!(msg, MavMessage::HEARTBEAT(_)) {
                     peer = Some(src);
@@ -375,14 +355,16 @@ impl LockstepServer {
             }
             match msg {
                 MavMessage::HIL_ACTUATOR_CONTROLS(c) if r.answer.is_none() && c.time_usec == time_usec => {
-                    r.answer = Some(controls::decode(&c));
-                    r.wrench = controls::is_wrench(&c);
+                    r.answer = Some(Actuation::decode(&c));
+                    r.wrench = is_wrench(&c);
                 }
                 MavMessage::HIL_ACTUATOR_CONTROLS(_) => counters.stale += 1,
                 _ => counters.other += 1,
             }
-        });
-        if frames == 0 {
+        };
+        // A command the dialect does not know is no business of the plant's.
+        let tally = for_each_frame(&self.rx[..n], on_message, |_| {});
+        if tally.messages == 0 {
             self.counters.garbage += 1;
         }
         if r.new_peer && self.peer.is_some() {
@@ -398,28 +380,15 @@ mod tests {
     use super::*;
     use mavlink::dialects::common::HEARTBEAT_DATA;
 
-    fn frame(v1: bool) -> Vec<u8> {
-        let mut b = Vec::new();
-        let h = MavHeader { system_id: 1, component_id: 1, sequence: 0 };
-        let m = MavMessage::HEARTBEAT(HEARTBEAT_DATA::default());
-        if v1 {
-            mavlink::write_v1_msg(&mut b, h, &m).unwrap();
-        } else {
-            mavlink::write_v2_msg(&mut b, h, &m).unwrap();
-        }
-        b
-    }
-
     #[test]
-    fn frames_of_both_versions_parse_and_junk_does_not() {
-        assert_eq!(for_each_frame(&frame(true), |_, _| {}), 1);
-        assert_eq!(for_each_frame(&frame(false), |_, _| {}), 1);
-        let both = [frame(true), frame(false)].concat();
-        assert_eq!(for_each_frame(&both, |_, _| {}), 2);
-        let f = frame(false);
-        assert_eq!(for_each_frame(&f[..f.len() - 1], |_, _| {}), 0);
-        assert_eq!(for_each_frame(&[0xFD, 0xFF, 0, 0, 0], |_, _| {}), 0);
-        assert_eq!(for_each_frame(&[], |_, _| {}), 0);
+    fn disarmed_answers_stop_the_rotors_and_wrenches_pass_through() {
+        assert_eq!(plant_input(Actuation::Off), ActuatorInput::Motors(Vector4::zeros()));
+        assert_eq!(plant_input(Actuation::Motors([0.1, 0.2, 0.3, 0.4])), ActuatorInput::Motors(Vector4::new(0.1, 0.2, 0.3, 0.4)));
+        let torque = nalgebra::Vector3::new(0.1, -0.2, 0.3);
+        assert_eq!(
+            plant_input(Actuation::Wrench { thrust: 20.0, torque }),
+            ActuatorInput::Wrench { thrust: 20.0, torque }
+        );
     }
 
     #[test]
@@ -430,12 +399,13 @@ mod tests {
         let (parts, n) = d.slices();
         assert_eq!(n, 2);
         assert_eq!(parts[0].len() + parts[1].len(), d.bytes.len());
-        assert_eq!(for_each_frame(parts[1], |h, _| assert_eq!(h.sequence, 1)), 1);
+        let tally = for_each_frame(parts[1], |h, _| assert_eq!(h.sequence, 1), |_| {});
+        assert_eq!(tally.messages, 1);
     }
 
     #[test]
     fn counters_print_on_one_line() {
-        let c = Counters { steps: 5, resends: 1, stale: 2, garbage: 3, other: 4 };
-        assert_eq!(c.to_string(), "steps=5 resends=1 stale=2 garbage=3 other=4");
+        let c = Counters { steps: 5, resends: 1, stale: 2, garbage: 3, other: 4, send_errors: 6 };
+        assert_eq!(c.to_string(), "steps=5 resends=1 stale=2 garbage=3 other=4 send_errors=6");
     }
 }

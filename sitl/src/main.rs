@@ -7,7 +7,9 @@
 
 use anyhow::Context;
 use clap::Parser;
-use sitl::link::{LinkConfig, LockstepServer, BASE_PORT};
+use hil::ports::sim_port;
+use hil::transport::pin_to_cpu;
+use sitl::link::{LinkConfig, LockstepServer};
 use sitl::pacing::Speed;
 use sitl::sim::Simulation;
 use sitl::Scenario;
@@ -66,21 +68,21 @@ fn main() -> anyhow::Result<()> {
         );
     }
     if let Some(cpu) = cli.cpu {
-        sitl::udp::pin_to_cpu(cpu).with_context(|| format!("--cpu {cpu}"))?;
+        pin_to_cpu(cpu).with_context(|| format!("--cpu {cpu}"))?;
     }
     let mut scenario = match &cli.scenario {
         Some(path) => Scenario::load(path)?,
         None => Scenario::sitl_default(),
     };
     if let Some(seed) = cli.seed {
-        scenario.seed = seed;
+        scenario.plant.seed = seed;
     }
-    let sim = Simulation::new(&scenario, scenario.initial_state_or_zero(), cli.rate)?;
+    let sim = Simulation::new(&scenario, scenario.plant.initial_state_or_zero(), cli.rate)?;
     let (dt_us, substeps) = (sim.dt_us(), sim.substeps());
     let bind = match cli.bind {
         Some(addr) => addr,
         None => {
-            let port = BASE_PORT.checked_add(cli.instance).context("--instance too large for a UDP port")?;
+            let port = sim_port(cli.instance).context("--instance too large for a UDP port")?;
             SocketAddr::from(([127, 0, 0, 1], port))
         }
     };
@@ -106,7 +108,7 @@ fn main() -> anyhow::Result<()> {
     println!(
         "sitl: listening on {} (scenario {:?}, rate {} Hz, dt {} us, {} substeps, speed {}, timeout {} ms)",
         server.local_addr()?,
-        scenario.name,
+        scenario.plant.name,
         cli.rate,
         dt_us,
         substeps,

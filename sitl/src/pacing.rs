@@ -46,11 +46,12 @@ pub struct Pacer {
     speed: Speed,
     anchor_wall: Instant,
     anchor_sim: f64,
+    behind: bool,
 }
 
 impl Pacer {
     pub fn new(speed: Speed) -> Self {
-        Self { speed, anchor_wall: Instant::now(), anchor_sim: 0.0 }
+        Self { speed, anchor_wall: Instant::now(), anchor_sim: 0.0, behind: false }
     }
 
     /// Makes sim time `t` correspond to now.
@@ -70,13 +71,23 @@ impl Pacer {
     /// Sleeps until sim time `t` is due if that is at least [`MIN_SLEEP`] away; re-anchors
     /// when more than [`MAX_LAG`] late.
     pub fn wait_for(&mut self, t: f64) {
-        let Some(deadline) = self.deadline(t) else { return };
+        let Some(deadline) = self.deadline(t) else {
+            self.behind = true;
+            return;
+        };
         let now = Instant::now();
+        self.behind = now > deadline;
         if deadline >= now + MIN_SLEEP {
             std::thread::sleep(deadline - now);
         } else if now > deadline + MAX_LAG {
             self.reanchor(t);
         }
+    }
+
+    /// True when the last [`Self::wait_for`] found its deadline already past: the loop runs
+    /// flat out (always with `Speed::Max`), and waiting for the peer should not cost wake-ups.
+    pub fn behind(&self) -> bool {
+        self.behind
     }
 }
 
@@ -115,5 +126,18 @@ mod tests {
         let ahead = d.saturating_duration_since(Instant::now());
         assert!(ahead > Duration::from_millis(5), "{ahead:?}");
         assert_eq!(Pacer::new(Speed::Max).deadline(5.0), None);
+    }
+
+    #[test]
+    fn a_paced_loop_on_schedule_is_not_behind_and_max_always_is() {
+        let mut p = Pacer::new(Speed::Factor(1.0));
+        p.wait_for(0.010);
+        assert!(!p.behind());
+        std::thread::sleep(Duration::from_millis(20));
+        p.wait_for(0.011);
+        assert!(p.behind());
+        let mut m = Pacer::new(Speed::Max);
+        m.wait_for(1.0);
+        assert!(m.behind());
     }
 }

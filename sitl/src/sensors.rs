@@ -9,8 +9,8 @@
 //! * `HIL_GPS`: position and NED velocity, no noise, fix 3D, 12 satellites.
 //! * `HIL_STATE_QUATERNION` and `ODOMETRY`: ground truth, never noisy.
 
-use crate::frames::NedTruth;
-use crate::geo::{Home, LocalTangentPlane};
+use crate::ned_truth::NedTruth;
+use hil::geo::{Home, LocalTangentPlane};
 use mavlink::dialects::common::{
     HilSensorUpdatedFlags, MavEstimatorType, MavFrame, HIL_GPS_DATA, HIL_SENSOR_DATA, HIL_STATE_QUATERNION_DATA,
     ODOMETRY_DATA,
@@ -251,7 +251,7 @@ fn cm(v: f64) -> i16 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::state::PlantState;
+    use plant::PlantState;
     use approx::assert_relative_eq;
     use nalgebra::{Rotation3, UnitQuaternion};
 

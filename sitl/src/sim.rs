@@ -6,11 +6,10 @@
 //! evaluated at t_k and held for the step.
 
 use crate::faults::{effects_at, Fault, FaultEffects};
-use crate::frames::NedTruth;
-use crate::plant::{ActuatorInput, Plant};
+use crate::ned_truth::NedTruth;
 use crate::scenario::Scenario;
 use crate::sensors::SensorSuite;
-use crate::state::PlantState;
+use plant::{ActuatorInput, Plant, PlantState};
 use mavlink::dialects::common::{HIL_GPS_DATA, HIL_SENSOR_DATA, HIL_STATE_QUATERNION_DATA, ODOMETRY_DATA};
 use nalgebra::{Vector3, Vector4};
 
@@ -59,15 +58,16 @@ impl Simulation {
     pub fn new(scenario: &Scenario, initial: PlantState, rate_hz: u32) -> Result<Self, RateError> {
         let dt_us = step_micros(rate_hz)?;
         let dt_lockstep = dt_us as f64 * 1e-6;
-        let substeps = ((dt_lockstep / scenario.dt) - 1e-9).ceil().max(1.0) as u32;
-        let plant = Plant::new(scenario, initial, dt_lockstep / f64::from(substeps));
-        let sensors = SensorSuite::new(&scenario.sensors, scenario.home, scenario.seed, scenario.vehicle.gravity);
+        let p = &scenario.plant;
+        let substeps = ((dt_lockstep / p.dt) - 1e-9).ceil().max(1.0) as u32;
+        let plant = Plant::new(p, initial, dt_lockstep / f64::from(substeps));
+        let sensors = SensorSuite::new(&scenario.sensors, scenario.home, p.seed, p.vehicle.gravity);
         let mut sim = Self {
             plant,
             sensors,
             faults: scenario.faults.clone(),
             effects: FaultEffects::default(),
-            wind: Vector3::from(scenario.wind),
+            wind: Vector3::from(p.wind),
             dt_us,
             substeps,
             step: 0,
@@ -170,12 +170,13 @@ impl Simulation {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::rotors::ActuatorModel;
+    use plant::rotors::ActuatorModel;
 
     fn scenario() -> Scenario {
-        let mut s = Scenario { ground: true, inertia_schedule: vec![], dt: 1e-3, ..Default::default() };
-        s.disturbance.scale = 0.0;
-        s.actuator.model = ActuatorModel::Rotors;
+        let mut p = plant::Scenario { ground: true, inertia_schedule: vec![], dt: 1e-3, ..Default::default() };
+        p.disturbance.scale = 0.0;
+        p.actuator.model = ActuatorModel::Rotors;
+        let mut s = Scenario { plant: p, ..Default::default() };
         s.sensors.noise = false;
         s
     }
@@ -192,10 +193,10 @@ mod tests {
     #[test]
     fn substeps_cover_the_lockstep_period() {
         let mut s = scenario();
-        s.dt = 1e-5;
+        s.plant.dt = 1e-5;
         let sim = Simulation::new(&s, PlantState::default(), 1000).unwrap();
         assert_eq!(sim.substeps(), 100);
-        s.dt = 3e-4;
+        s.plant.dt = 3e-4;
         let sim = Simulation::new(&s, PlantState::default(), 250).unwrap();
         assert_eq!(sim.substeps(), 14);
         assert!((sim.plant().dt() * 14.0 - 0.004).abs() < 1e-15);

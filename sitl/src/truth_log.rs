@@ -5,7 +5,7 @@
 //! formatting (`{}`), so the file is a pure function of the scenario, the seed and the
 //! actuator answers: independent of `--speed` and of the machine's timing.
 
-use crate::state::PlantState;
+use plant::PlantState;
 use std::io::{self, BufWriter, Write};
 
 /// The CSV header line.

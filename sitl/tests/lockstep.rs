@@ -8,9 +8,10 @@ use mavlink::dialects::common::MavMessage;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use sitl::link::{Counters, LinkConfig, LockstepServer};
 use sitl::pacing::Speed;
-use sitl::rotors::ActuatorModel;
+use plant::rotors::ActuatorModel;
 use sitl::sim::Simulation;
-use sitl::{PlantState, Scenario};
+use plant::PlantState;
+use sitl::Scenario;
 use std::net::SocketAddr;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -31,7 +32,7 @@ struct Running {
 
 impl Running {
     fn start(scenario: &Scenario, timeout: Duration) -> Self {
-        let sim = Simulation::new(scenario, scenario.initial_state_or_zero(), 1000).unwrap();
+        let sim = Simulation::new(scenario, scenario.plant.initial_state_or_zero(), 1000).unwrap();
         let cfg = LinkConfig { timeout, speed: Speed::Max, max_time: None, split: true };
         let mut server = LockstepServer::bind("127.0.0.1:0".parse().unwrap(), sim, cfg).unwrap();
         let addr = server.local_addr().unwrap();
@@ -65,14 +66,14 @@ fn quiet(mut s: Scenario) -> Scenario {
 /// Ideal actuator, no ground, no disturbance, no inertia switch, at 10 m up, at rest.
 fn free_flight() -> Scenario {
     let mut s = quiet(Scenario::sitl_default());
-    s.actuator.model = ActuatorModel::Ideal;
-    s.ground = false;
-    s.initial.position = Some([0.0, 0.0, 10.0]);
+    s.plant.actuator.model = ActuatorModel::Ideal;
+    s.plant.ground = false;
+    s.plant.initial.position = Some([0.0, 0.0, 10.0]);
     s
 }
 
 fn hover_thrust(s: &Scenario) -> f32 {
-    (s.vehicle.mass * s.vehicle.gravity) as f32
+    (s.plant.vehicle.mass * s.plant.vehicle.gravity) as f32
 }
 
 fn euler_of(q: [f32; 4]) -> (f64, f64, f64) {
@@ -208,7 +209,7 @@ fn a_thousand_garbage_datagrams_change_only_the_garbage_counter() {
     assert_eq!(ap.recv_step().time_usec(), 100 * DT_US);
     let (c, _, _) = run.finish();
     assert_eq!(sent, 1000);
-    assert_eq!(c, Counters { steps: 100, resends: 0, stale: 0, garbage: 1000, other: 1 });
+    assert_eq!(c, Counters { steps: 100, resends: 0, stale: 0, garbage: 1000, other: 1, send_errors: 0 });
 }
 
 #[test]
@@ -314,7 +315,7 @@ fn at_rest_on_the_ground_the_accelerometer_reads_minus_g_in_frd() {
 #[test]
 fn the_attitude_quaternion_is_that_of_the_flipped_euler_angles() {
     let mut s = free_flight();
-    s.initial.attitude = Some([0.1, 0.2, 0.3]);
+    s.plant.initial.attitude = Some([0.1, 0.2, 0.3]);
     let run = Running::start(&s, PATIENT);
     let mut ap = FakeAutopilot::new(run.addr);
     ap.heartbeat(false);

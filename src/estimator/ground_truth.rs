@@ -1,55 +1,74 @@
 //! The simulator's ground truth as the measurement (the paper assumes full state).
 //!
-//! HIL_STATE_QUATERNION is enough for any PX4-interface plant (position from lat/lon/alt,
-//! ~1 cm; velocity in cm/s). When the plant also sends ODOMETRY for the same step (ours does),
-//! its f32 position and velocity are used instead.
+//! HIL_STATE_QUATERNION is enough for any PX4-interface plant: position from lat/lon/alt
+//! (degE7 and mm, about 1 cm), velocity in cm/s. When the plant also sends ODOMETRY for the
+//! same step (ours does), its f32 position and velocity are used instead.
 
-use super::{ned_to_paper, paper_attitude, OdometrySample, StateEstimator, TruthSample};
+use super::StateEstimator;
 use crate::control::{Measurement, V3};
-use crate::geo::Home;
+use hil::frames::{flip_yz, paper_attitude};
+use hil::geo::{Geodetic, Home, LocalTangentPlane};
+use mavlink::dialects::common::{MavMessage, HIL_STATE_QUATERNION_DATA, ODOMETRY_DATA};
 
 /// Ground-truth pass-through.
 #[derive(Clone, Debug)]
 pub struct GroundTruth {
-    home: Home,
-    truth: Option<TruthSample>,
-    odometry: Option<OdometrySample>,
+    plane: LocalTangentPlane,
+    truth: Option<HIL_STATE_QUATERNION_DATA>,
+    odometry: Option<ODOMETRY_DATA>,
+}
+
+fn quaternion(q: [f32; 4]) -> [f64; 4] {
+    q.map(f64::from)
+}
+
+fn v3(x: f32, y: f32, z: f32) -> V3 {
+    V3::new(f64::from(x), f64::from(y), f64::from(z))
 }
 
 impl GroundTruth {
+    /// Positions of HIL_STATE_QUATERNION are taken relative to `home`.
     pub fn new(home: Home) -> Self {
-        Self { home, truth: None, odometry: None }
+        Self { plane: home.plane(), truth: None, odometry: None }
+    }
+
+    fn from_odometry(o: &ODOMETRY_DATA) -> Measurement {
+        let (euler, r) = paper_attitude(&quaternion(o.q));
+        Measurement {
+            position: flip_yz(&v3(o.x, o.y, o.z)),
+            velocity: flip_yz(&(r * v3(o.vx, o.vy, o.vz))),
+            euler,
+            rates: flip_yz(&v3(o.rollspeed, o.pitchspeed, o.yawspeed)),
+        }
+    }
+
+    fn from_truth(&self, s: &HIL_STATE_QUATERNION_DATA) -> Measurement {
+        let (euler, _) = paper_attitude(&quaternion(s.attitude_quaternion));
+        let g = Geodetic { lat: f64::from(s.lat) * 1e-7, lon: f64::from(s.lon) * 1e-7, alt: f64::from(s.alt) * 1e-3 };
+        let velocity_ned = V3::new(f64::from(s.vx), f64::from(s.vy), f64::from(s.vz)) * 0.01;
+        Measurement {
+            position: flip_yz(&V3::from(self.plane.to_ned(&g))),
+            velocity: flip_yz(&velocity_ned),
+            euler,
+            rates: flip_yz(&v3(s.rollspeed, s.pitchspeed, s.yawspeed)),
+        }
     }
 }
 
 impl StateEstimator for GroundTruth {
-    fn observe_truth(&mut self, s: &TruthSample) {
-        self.truth = Some(*s);
-    }
-
-    fn observe_odometry(&mut self, s: &OdometrySample) {
-        self.odometry = Some(*s);
+    fn observe(&mut self, message: MavMessage) {
+        match message {
+            MavMessage::HIL_STATE_QUATERNION(s) => self.truth = Some(s),
+            MavMessage::ODOMETRY(o) => self.odometry = Some(o),
+            _ => {}
+        }
     }
 
     fn estimate(&self, time_usec: u64) -> Option<Measurement> {
-        if let Some(o) = self.odometry.filter(|o| o.time_usec == time_usec) {
-            let (euler, r) = paper_attitude(&o.quaternion);
-            return Some(Measurement {
-                position: ned_to_paper(&o.position_ned),
-                velocity: ned_to_paper(&(r * o.velocity_frd)),
-                euler,
-                rates: ned_to_paper(&o.rates_frd),
-            });
+        if let Some(o) = self.odometry.as_ref().filter(|o| o.time_usec == time_usec) {
+            return Some(Self::from_odometry(o));
         }
-        let t = self.truth?;
-        let (euler, _) = paper_attitude(&t.quaternion);
-        let ned = self.home.to_ned(t.lat, t.lon, t.alt);
-        Some(Measurement {
-            position: ned_to_paper(&V3::from(ned)),
-            velocity: ned_to_paper(&t.velocity_ned),
-            euler,
-            rates: ned_to_paper(&t.rates_frd),
-        })
+        self.truth.as_ref().map(|t| self.from_truth(t))
     }
 
     fn reset(&mut self) {
@@ -60,51 +79,67 @@ impl StateEstimator for GroundTruth {
 
 #[cfg(test)]
 mod tests {
-    use super::super::paper_to_quaternion;
     use super::*;
+    use hil::frames::quaternion_ned_frd;
 
     #[test]
     fn odometry_and_truth_give_the_same_paper_state() {
         let home = Home::default();
         let euler = V3::new(0.1, -0.2, 0.7);
-        let q = paper_to_quaternion(&euler);
+        let q = quaternion_ned_frd(&euler);
         let pos_paper = V3::new(3.0, -4.0, 5.0);
         let vel_paper = V3::new(0.5, 0.25, -1.0);
-        let pos_ned = ned_to_paper(&pos_paper);
-        let vel_ned = ned_to_paper(&vel_paper);
+        let (pos_ned, vel_ned) = (flip_yz(&pos_paper), flip_yz(&vel_paper));
         let (_, r) = paper_attitude(&q);
-        let (lat, lon, alt) = home.to_global([pos_ned.x, pos_ned.y, pos_ned.z]);
+        let g = home.plane().to_geodetic(pos_ned.x, pos_ned.y, pos_ned.z);
+        let qf = q.map(|c| c as f32);
         let mut est = GroundTruth::new(home);
-        est.observe_truth(&TruthSample {
+        est.observe(MavMessage::HIL_STATE_QUATERNION(HIL_STATE_QUATERNION_DATA {
             time_usec: 10,
-            quaternion: q,
-            rates_frd: V3::new(0.1, -0.2, -0.3),
-            lat,
-            lon,
-            alt,
-            velocity_ned: vel_ned,
-        });
+            attitude_quaternion: qf,
+            rollspeed: 0.1,
+            pitchspeed: -0.2,
+            yawspeed: -0.3,
+            lat: g.lat_e7(),
+            lon: g.lon_e7(),
+            alt: g.alt_mm(),
+            vx: (vel_ned.x * 100.0).round() as i16,
+            vy: (vel_ned.y * 100.0).round() as i16,
+            vz: (vel_ned.z * 100.0).round() as i16,
+            ..Default::default()
+        }));
         let m1 = est.estimate(10).unwrap();
-        est.observe_odometry(&OdometrySample {
+        let v_frd = r.transpose() * vel_ned;
+        est.observe(MavMessage::ODOMETRY(ODOMETRY_DATA {
             time_usec: 10,
-            position_ned: pos_ned,
-            quaternion: q,
-            velocity_frd: r.transpose() * vel_ned,
-            rates_frd: V3::new(0.1, -0.2, -0.3),
-        });
+            x: pos_ned.x as f32,
+            y: pos_ned.y as f32,
+            z: pos_ned.z as f32,
+            q: qf,
+            vx: v_frd.x as f32,
+            vy: v_frd.y as f32,
+            vz: v_frd.z as f32,
+            rollspeed: 0.1,
+            pitchspeed: -0.2,
+            yawspeed: -0.3,
+            ..Default::default()
+        }));
         let m2 = est.estimate(10).unwrap();
-        for m in [m1, m2] {
-            assert!((m.position - pos_paper).norm() < 1e-6);
-            assert!((m.velocity - vel_paper).norm() < 1e-9);
-            assert!((m.euler - euler).norm() < 1e-12);
-            assert!((m.rates - V3::new(0.1, 0.2, 0.3)).norm() < 1e-12);
+        // degE7 / mm quantize HIL_STATE_QUATERNION to about a centimetre; ODOMETRY is f32.
+        for (m, tol) in [(m1, 0.02), (m2, 1e-5)] {
+            assert!((m.position - pos_paper).norm() < tol, "{} vs {pos_paper}", m.position);
+            assert!((m.velocity - vel_paper).norm() < tol, "{} vs {vel_paper}", m.velocity);
+            assert!((m.euler - euler).norm() < 1e-6);
+            assert!((m.rates - V3::new(0.1, 0.2, 0.3)).norm() < 1e-6);
         }
+        // Odometry of another step is not used for this one.
+        assert_eq!(est.estimate(11).unwrap().position, m1.position);
     }
 
     #[test]
     fn a_positive_paper_pitch_is_nose_down_in_ned() {
         // Paper pitch about the left axis: positive is nose down; PX4's FRD pitch is nose up.
-        let q = paper_to_quaternion(&V3::new(0.0, 0.3, 0.0));
+        let q = quaternion_ned_frd(&V3::new(0.0, 0.3, 0.0));
         let (roll, pitch, _) =
             nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[0], q[1], q[2], q[3])).euler_angles();
         assert!(roll.abs() < 1e-12 && (pitch + 0.3).abs() < 1e-12);

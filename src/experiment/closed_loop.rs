@@ -8,10 +8,10 @@ use crate::control::mixer::Mixer;
 use crate::control::thrust::thrust_and_attitude;
 use crate::control::{Cascade, CascadeOutput, CascadeState, Measurement, V3};
 use serde::Serialize;
-use sitl::integrator::{rk4_step_from, OdeState};
-use sitl::kinematics::EulerTrig;
-use sitl::rotors::ActuatorModel;
-use sitl::{ActuatorInput, Plant, PlantState};
+use plant::integrator::{rk4_step_from, OdeState};
+use plant::kinematics::EulerTrig;
+use plant::rotors::ActuatorModel;
+use plant::{ActuatorInput, Plant, PlantState};
 use std::time::Instant;
 
 /// A run stopped because the state left any sensible range.

@@ -4,7 +4,7 @@ use crate::control::paper_gains::{paper_config, GainAssignment, GainSet};
 use crate::control::rate::{Drho3, RateKind};
 use crate::control::trajectory::{Trajectory, YawProfile};
 use crate::control::{ControlConfig, V3};
-use sitl::Scenario;
+use plant::Scenario;
 
 /// How the controller meets the plant.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -142,8 +142,10 @@ pub struct FlightLimits {
     pub rtl_altitude: f64,
     /// Set points older than this (s) count as lost (COM_OF_LOSS_T).
     pub setpoint_timeout: f64,
-    /// After losing offboard set points: hold this long (s), then land.
+    /// After losing offboard set points: hold this long (s), then land (COM_OBL_LAND_T).
     pub hold_before_land: f64,
+    /// Disarm this long (s) after touchdown (COM_DISARM_LAND).
+    pub disarm_after_landing: f64,
 }
 
 impl Default for FlightLimits {
@@ -156,6 +158,7 @@ impl Default for FlightLimits {
             rtl_altitude: 10.0,
             setpoint_timeout: 1.0,
             hold_before_land: 5.0,
+            disarm_after_landing: 0.5,
         }
     }
 }
@@ -182,6 +185,9 @@ pub struct Flight {
     pub selected: Mode,
     /// Time the current climb or descent started, and its start height.
     ramp: (f64, f64),
+    /// When the landing vehicle was first seen on the ground (it disarms
+    /// `disarm_after_landing` later).
+    touchdown: Option<f64>,
     now: f64,
     /// The last set point that arrived outside offboard (MAVSDK sends one with the mode switch).
     pending_setpoint: Option<(Setpoint, f64)>,
@@ -200,6 +206,7 @@ impl Flight {
             home: V3::zeros(),
             selected: Mode::Hold,
             ramp: (0.0, 0.0),
+            touchdown: None,
             now: 0.0,
             pending_setpoint: None,
         }
@@ -428,9 +435,15 @@ impl Flight {
                 Command::Track(path.at(t, yaw))
             }
             Phase::Land { x, y, yaw } => {
-                if on_ground && t - self.ramp.0 > 0.5 {
-                    self.phase = Phase::Disarmed;
-                    return Command::Off;
+                if on_ground {
+                    let since = *self.touchdown.get_or_insert(t);
+                    if t - since >= self.limits.disarm_after_landing {
+                        self.phase = Phase::Disarmed;
+                        self.touchdown = None;
+                        return Command::Off;
+                    }
+                } else {
+                    self.touchdown = None;
                 }
                 let (t0, z0) = self.ramp;
                 let mut r = Reference::hold(V3::new(x, y, z0 - self.limits.land_speed * (t - t0)), yaw);
@@ -525,7 +538,11 @@ mod tests {
         f.apply(&Action::Takeoff { altitude: 2.0 }, 0.0, &at(0.0)).unwrap();
         f.apply(&Action::Land, 5.0, &at(2.0)).unwrap();
         assert!(matches!(f.update(5.2, &at(2.0)), Command::Track(_)));
-        assert!(matches!(f.update(9.0, &at(0.0)), Command::Off));
+        // Touchdown at 9 s: still armed until COM_DISARM_LAND (0.5 s) has passed on the ground.
+        assert!(matches!(f.update(9.0, &at(0.0)), Command::Track(_)));
+        assert!(matches!(f.update(9.4, &at(0.0)), Command::Track(_)));
+        assert!(f.armed());
+        assert!(matches!(f.update(9.5, &at(0.0)), Command::Off));
         assert!(!f.armed());
     }
 

@@ -1,9 +1,27 @@
 //! Who the vehicle says it is: PX4 (default) or ArduPilot copter, over the same internal modes.
-//! Only the encoders differ: HEARTBEAT autopilot and custom_mode, DO_SET_MODE/SET_MODE decoding,
-//! and the float encoding of integer parameters (gcs-clients.md 8.1).
+//! Every difference between the two lives here; the rest of the ground-station core asks.
+//!
+//! * identity: `HEARTBEAT.autopilot` (MAVSDK and pymavlink key every quirk on it);
+//! * modes: PX4's `custom_mode = main << 16 | sub << 24` (AUTO.LOITER = 4/3, AUTO.TAKEOFF =
+//!   4/2, AUTO.RTL = 4/5, AUTO.LAND = 4/6, OFFBOARD = 6, POSCTL = 3) against ArduCopter's mode
+//!   numbers (GUIDED 4, LOITER 5, RTL 6, LAND 9, POSHOLD 16, BRAKE 17, ...), for HEARTBEAT,
+//!   DO_SET_MODE (PX4: param2 main, param3 sub; ArduPilot: param2 the number) and SET_MODE;
+//! * integer parameters: PX4 copies the int32 bits into PARAM_VALUE's float (bytewise, and
+//!   advertises MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE), ArduPilot casts (C_CAST);
+//! * ArduPilot acknowledges SET_MODE with a COMMAND_ACK whose command is SET_MODE's message
+//!   id, and flies global set points in GUIDED.
+//!
+//! The PX4 identity is the default: MAVSDK's reference path, and the one for which pymavlink's
+//! identity-agnostic helpers work; the ArduPilot one serves ArduPilot-flavoured scripts
+//! (`set_mode('GUIDED')`, MAVProxy).
+
+// Clients still send superseded messages, commands and frames (SET_MODE, PING, the *_INT
+// frames, REQUEST_AUTOPILOT_CAPABILITIES): they must be understood.
+#![allow(deprecated)]
 
 use crate::flight::Mode;
-use mavlink::dialects::common::MavAutopilot;
+use mavlink::dialects::common::{MavAutopilot, MavProtocolCapability, SET_MODE_DATA};
+use mavlink::MessageData;
 
 /// The identity on the GCS links.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -84,6 +102,37 @@ impl Personality {
         }
     }
 
+    /// Decodes SET_MODE.custom_mode (the legacy mode message).
+    pub fn decode_set_mode(self, custom_mode: u32) -> ModeRequest {
+        match self {
+            Personality::Px4 => self.decode_mode((custom_mode >> 16) & 0xFF, custom_mode >> 24),
+            Personality::ArduPilot => self.decode_mode(custom_mode, 0),
+        }
+    }
+
+    /// The COMMAND_ACK.command that answers SET_MODE, if this autopilot sends one (ArduPilot
+    /// acknowledges SET_MODE as if it were a command with SET_MODE's message id).
+    pub fn set_mode_ack(self) -> Option<u16> {
+        match self {
+            Personality::Px4 => None,
+            Personality::ArduPilot => Some(SET_MODE_DATA::ID as u16),
+        }
+    }
+
+    /// True when a global position set point while holding switches to GUIDED (ArduCopter:
+    /// scripts fly GUIDED with SET_POSITION_TARGET_GLOBAL_INT).
+    pub fn global_setpoint_enters_guided(self) -> bool {
+        self == Personality::ArduPilot
+    }
+
+    /// The AUTOPILOT_VERSION capability bit of the parameter encoding.
+    pub fn param_encoding(self) -> MavProtocolCapability {
+        match self {
+            Personality::Px4 => MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE,
+            Personality::ArduPilot => MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST,
+        }
+    }
+
     /// PARAM_VALUE.param_value of an integer parameter: PX4 copies the int32 bits into the
     /// float (bytewise), ArduPilot casts.
     pub fn encode_int(self, v: i32) -> f32 {
@@ -119,6 +168,18 @@ mod tests {
         let a = Personality::ArduPilot;
         assert_eq!(a.decode_mode(17, 0), ModeRequest::Set(Mode::Hold));
         assert_eq!(a.custom_mode(Mode::Guided), 4);
+    }
+
+    #[test]
+    fn set_mode_decodes_per_personality_and_only_ardupilot_acks_it() {
+        assert_eq!(Personality::Px4.decode_set_mode(50593792), ModeRequest::Set(Mode::Hold));
+        assert_eq!(Personality::Px4.decode_set_mode(393216), ModeRequest::Set(Mode::Offboard));
+        assert_eq!(Personality::ArduPilot.decode_set_mode(4), ModeRequest::Set(Mode::Guided));
+        assert_eq!(Personality::ArduPilot.decode_set_mode(0), ModeRequest::Unsupported);
+        assert_eq!(Personality::Px4.set_mode_ack(), None);
+        assert_eq!(Personality::ArduPilot.set_mode_ack(), Some(11));
+        assert!(Personality::ArduPilot.global_setpoint_enters_guided());
+        assert!(!Personality::Px4.global_setpoint_enters_guided());
     }
 
     #[test]

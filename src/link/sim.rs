@@ -1,31 +1,34 @@
-//! The HIL lockstep client: flies any plant that speaks PX4's simulator MAVLink interface.
+//! The HIL lockstep client: flies any plant that speaks PX4's simulator MAVLink interface
+//! (the wire contract is the `hil` crate).
 //!
-//! The plant is the time master. It sends HIL_STATE_QUATERNION (and, ours, ODOMETRY) and then
-//! HIL_SENSOR for step k; HIL_SENSOR (id 0) triggers one control step, answered with
-//! HIL_ACTUATOR_CONTROLS stamped with the same `time_usec`. A repeated step (the plant resent
-//! it after a lost answer) is answered with the cached bytes without running the controller
+//! The plant is the time master. Its step k ends with HIL_SENSOR (id 0), which triggers one
+//! control step, answered with HIL_ACTUATOR_CONTROLS stamped with the same `time_usec`. Every
+//! other message of the step goes to the state estimator. A repeated step (the plant resent it
+//! after a lost answer) is answered with the cached bytes without running the controller
 //! again, so lockstep stays deterministic. A step whose time goes backwards means the plant
 //! restarted.
 //!
-//! Actuator encoding: `flags` bit 0 = lockstep (as PX4). Motors (default): `controls[0..4]` =
-//! normalized rotor commands in PX4 quad-X order. Wrench (`HIL_ACT_MODE = 1`, our extension,
-//! `flags` bit 1): `controls[0]` = total thrust u (N), `controls[1..4]` = body torque in FRD (N·m).
-//! `mode` has MAV_MODE_FLAG_SAFETY_ARMED while armed.
+//! Until the plant talks, and whenever it falls silent, a HEARTBEAT goes to it every second
+//! of wall time: PX4 sends one first so that the simulator knows where to send.
 
-use super::frame::{encode_into, parse_datagram};
-use crate::control::V3;
-use crate::estimator::{OdometrySample, StateEstimator, TruthSample};
-use crate::pilot::ActuatorCommand;
-use mavlink::dialects::common::*;
+use crate::estimator::StateEstimator;
+use hil::datagram::{encode_into, for_each_frame};
+use hil::transport::{LockstepSocket, Received, Spin, Waker};
+use hil::Actuation;
+use mavlink::dialects::common::{MavAutopilot, MavMessage, MavModeFlag, MavState, MavType, HEARTBEAT_DATA};
 use mavlink::MavHeader;
-use std::net::{SocketAddr, UdpSocket};
+use std::net::SocketAddr;
 use std::time::{Duration, Instant};
-
-/// Our extension bit in HIL_ACTUATOR_CONTROLS.flags: controls carry (u, τ_FRD).
-pub const FLAG_WRENCH: u64 = 2;
 
 /// How long the plant may be silent before the link counts as lost.
 pub const LOST_AFTER: Duration = Duration::from_millis(500);
+/// Heartbeats to a silent plant, wall time.
+const HEARTBEAT_EVERY: Duration = Duration::from_secs(1);
+/// A plant that steps faster than this (wall time between steps) is worth spinning for
+/// ([`hil::transport::SpinWait`] probes only then).
+const FAST_STEP: Duration = Duration::from_micros(200);
+/// Largest datagram read.
+const RX_BUFFER: usize = 4096;
 
 /// What one poll of the link produced.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -38,7 +41,7 @@ pub enum SimEvent {
     LinkLost,
     /// The plant is talking again.
     LinkRegained,
-    /// A ground station sent something (the GCS watcher woke us up).
+    /// Another thread has work for this one (the ground-station inbox).
     Wake,
     /// Nothing to do yet.
     Idle,
@@ -52,11 +55,12 @@ pub struct SimCounters {
     pub malformed: u64,
     pub foreign: u64,
     pub resets: u64,
+    pub send_errors: u64,
 }
 
 /// The link to one plant.
 pub struct SimLink {
-    socket: UdpSocket,
+    socket: LockstepSocket,
     plant: SocketAddr,
     rx: Vec<u8>,
     tx: Vec<u8>,
@@ -65,55 +69,62 @@ pub struct SimLink {
     answered: Option<(u64, Vec<u8>)>,
     last_rx: Option<Instant>,
     last_heartbeat: Option<Instant>,
+    last_step: Option<Instant>,
+    /// Smoothed wall time between steps, µs.
+    step_interval_us: f64,
     lost: bool,
-    /// The address of the GCS watcher's wake-up datagrams.
-    waker: Option<SocketAddr>,
-    /// The socket's read timeout, set only when it changes (one syscall less per datagram).
-    read_timeout: Option<Option<Duration>>,
     pub counters: SimCounters,
 }
 
 impl SimLink {
-    /// Opens an ephemeral local socket towards the plant at `plant`.
+    /// Opens an ephemeral local socket connected to the plant at `plant` (datagrams from
+    /// anyone else are dropped by the kernel).
     pub fn connect(plant: SocketAddr) -> std::io::Result<Self> {
-        let socket = UdpSocket::bind(SocketAddr::new(plant.ip(), 0))?;
+        let socket = LockstepSocket::bind(SocketAddr::new(plant.ip(), 0), true)?;
+        socket.connect(plant)?;
         Ok(Self {
             socket,
             plant,
-            rx: vec![0; 4096],
+            rx: vec![0; RX_BUFFER],
             tx: Vec::with_capacity(128),
             sequence: 0,
             answered: None,
             last_rx: None,
             last_heartbeat: None,
+            last_step: None,
+            step_interval_us: f64::INFINITY,
             lost: false,
-            read_timeout: None,
-            waker: None,
             counters: SimCounters::default(),
         })
-    }
-
-    /// Datagrams from `addr` are wake-ups, not plant traffic.
-    pub fn set_waker(&mut self, addr: SocketAddr) {
-        self.waker = Some(addr);
     }
 
     pub fn local_addr(&self) -> std::io::Result<SocketAddr> {
         self.socket.local_addr()
     }
 
+    /// A handle that makes a waiting [`Self::poll`] return [`SimEvent::Wake`].
+    pub fn waker(&mut self) -> std::io::Result<Waker> {
+        self.socket.waker()
+    }
+
+    /// True while waits for the plant spin before blocking.
+    pub fn spinning(&self) -> bool {
+        self.socket.spinning()
+    }
+
     fn send(&mut self, msg: &MavMessage) {
         let h = MavHeader { system_id: 1, component_id: 1, sequence: self.sequence };
         self.sequence = self.sequence.wrapping_add(1);
         encode_into(&mut self.tx, h, msg);
-        let _ = self.socket.send_to(&self.tx, self.plant);
+        if self.socket.send(&self.tx).is_err() {
+            self.counters.send_errors += 1;
+        }
     }
 
-    /// PX4 sends a HEARTBEAT first so that the simulator starts; we repeat it every second of
-    /// wall time while the plant is silent.
+    /// A HEARTBEAT every second of wall time while the plant is silent.
     fn heartbeat_if_due(&mut self, now: Instant) {
         let silent = self.last_rx.is_none_or(|t| now - t > LOST_AFTER);
-        if silent && self.last_heartbeat.is_none_or(|t| now - t >= Duration::from_secs(1)) {
+        if silent && self.last_heartbeat.is_none_or(|t| now - t >= HEARTBEAT_EVERY) {
             self.last_heartbeat = Some(now);
             self.send(&MavMessage::HEARTBEAT(HEARTBEAT_DATA {
                 custom_mode: 0,
@@ -126,49 +137,48 @@ impl SimLink {
         }
     }
 
-    /// Waits up to `timeout` (zero: not at all) for the plant; feeds state messages to `estimator`.
-    pub fn poll(&mut self, estimator: &mut dyn StateEstimator, timeout: Duration) -> SimEvent {
+    /// Waits up to `timeout` for the plant; feeds its messages to `estimator`. `pending` says
+    /// whether another thread has queued work (the wait then ends as [`SimEvent::Wake`]).
+    pub fn poll(
+        &mut self,
+        estimator: &mut dyn StateEstimator,
+        timeout: Duration,
+        pending: impl FnMut() -> bool,
+    ) -> SimEvent {
         let now = Instant::now();
         self.heartbeat_if_due(now);
         if !self.lost && self.last_rx.is_some_and(|t| now - t > LOST_AFTER) {
             self.lost = true;
             return SimEvent::LinkLost;
         }
-        // Zero: do not block (non-blocking socket); otherwise block up to `timeout`.
-        let mode = if timeout.is_zero() { None } else { Some(timeout) };
-        if self.read_timeout != Some(mode) {
-            let _ = self.socket.set_nonblocking(mode.is_none());
-            if let Some(t) = mode {
-                let _ = self.socket.set_read_timeout(Some(t));
-            }
-            self.read_timeout = Some(mode);
-        }
-        let (n, from) = match self.socket.recv_from(&mut self.rx) {
-            Ok(r) => r,
-            Err(_) => return SimEvent::Idle,
+        let peer_fast = self.step_interval_us < FAST_STEP.as_secs_f64() * 1e6;
+        let (n, from) = match self.socket.recv(&mut self.rx, timeout, Spin::Adaptive { peer_fast }, pending) {
+            Ok(Received::Datagram(n, from)) => (n, from),
+            Ok(Received::Woken) => return SimEvent::Wake,
+            Ok(Received::TimedOut) | Err(_) => return SimEvent::Idle,
         };
-        if Some(from) == self.waker {
-            return SimEvent::Wake;
-        }
         if from != self.plant {
             self.counters.foreign += 1;
             return SimEvent::Idle;
         }
         self.last_rx = Some(Instant::now());
-        let d = parse_datagram(&self.rx[..n]);
-        if d.is_malformed() {
+        let mut sensor = None;
+        let tally = for_each_frame(
+            &self.rx[..n],
+            |_, msg| match msg {
+                MavMessage::HIL_SENSOR(s) if s.id == 0 => sensor = Some(s.time_usec),
+                other => estimator.observe(other),
+            },
+            |_| {},
+        );
+        if tally.messages == 0 {
             self.counters.malformed += 1;
             return SimEvent::Idle;
         }
         let regained = std::mem::take(&mut self.lost);
         let mut event = if regained { SimEvent::LinkRegained } else { SimEvent::Idle };
-        for (_, msg) in &d.frames {
-            match msg {
-                MavMessage::HIL_STATE_QUATERNION(s) => estimator.observe_truth(&truth_of(s)),
-                MavMessage::ODOMETRY(o) => estimator.observe_odometry(&odometry_of(o)),
-                MavMessage::HIL_SENSOR(s) if s.id == 0 => event = self.on_sensor(s.time_usec, event),
-                _ => {}
-            }
+        if let Some(time_usec) = sensor {
+            event = self.on_sensor(time_usec, event);
         }
         event
     }
@@ -178,7 +188,9 @@ impl SimLink {
             Some((t, bytes)) if *t == time_usec => {
                 // The plant lost our answer and resent the step: answer again, identically.
                 self.counters.duplicates += 1;
-                let _ = self.socket.send_to(bytes, self.plant);
+                if self.socket.send(bytes).is_err() {
+                    self.counters.send_errors += 1;
+                }
                 pending
             }
             Some((t, _)) if time_usec < *t => {
@@ -186,38 +198,22 @@ impl SimLink {
                 self.answered = None;
                 SimEvent::Reset { time_usec }
             }
-            _ => SimEvent::Step { time_usec },
+            _ => {
+                let now = Instant::now();
+                if let Some(prev) = self.last_step {
+                    let us = (now - prev).as_secs_f64() * 1e6;
+                    self.step_interval_us =
+                        if self.step_interval_us.is_finite() { 0.9 * self.step_interval_us + 0.1 * us } else { us };
+                }
+                self.last_step = Some(now);
+                SimEvent::Step { time_usec }
+            }
         }
     }
 
-    /// Answers step `time_usec` with `cmd`.
-    pub fn answer(&mut self, time_usec: u64, cmd: &ActuatorCommand) {
-        let mut controls = [0f32; 16];
-        let mut flags = HilActuatorControlsFlags::HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP.bits();
-        match *cmd {
-            ActuatorCommand::Off => {}
-            ActuatorCommand::Motors(m) => {
-                for (c, v) in controls.iter_mut().zip(m) {
-                    *c = v as f32;
-                }
-            }
-            ActuatorCommand::Wrench { thrust, torque } => {
-                flags |= FLAG_WRENCH;
-                let frd = V3::new(torque.x, -torque.y, -torque.z);
-                controls[0] = thrust as f32;
-                controls[1] = frd.x as f32;
-                controls[2] = frd.y as f32;
-                controls[3] = frd.z as f32;
-            }
-        }
-        let mode = if cmd.armed() { MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED } else { MavModeFlag::empty() };
-        let msg = MavMessage::HIL_ACTUATOR_CONTROLS(HIL_ACTUATOR_CONTROLS_DATA {
-            time_usec,
-            flags: HilActuatorControlsFlags::from_bits_retain(flags),
-            controls,
-            mode,
-        });
-        self.send(&msg);
+    /// Answers step `time_usec`.
+    pub fn answer(&mut self, time_usec: u64, actuation: &Actuation) {
+        self.send(&MavMessage::HIL_ACTUATOR_CONTROLS(actuation.encode(time_usec)));
         self.counters.steps += 1;
         let mut cached = self.answered.take().map(|(_, v)| v).unwrap_or_default();
         cached.clear();
@@ -228,29 +224,5 @@ impl SimLink {
     /// True while the plant is silent.
     pub fn is_lost(&self) -> bool {
         self.lost || self.last_rx.is_none()
-    }
-}
-
-fn truth_of(s: &HIL_STATE_QUATERNION_DATA) -> TruthSample {
-    let q = s.attitude_quaternion;
-    TruthSample {
-        time_usec: s.time_usec,
-        quaternion: [q[0] as f64, q[1] as f64, q[2] as f64, q[3] as f64],
-        rates_frd: V3::new(s.rollspeed as f64, s.pitchspeed as f64, s.yawspeed as f64),
-        lat: s.lat as f64 * 1e-7,
-        lon: s.lon as f64 * 1e-7,
-        alt: s.alt as f64 * 1e-3,
-        velocity_ned: V3::new(s.vx as f64, s.vy as f64, s.vz as f64) * 0.01,
-    }
-}
-
-fn odometry_of(o: &ODOMETRY_DATA) -> OdometrySample {
-    let q = o.q;
-    OdometrySample {
-        time_usec: o.time_usec,
-        position_ned: V3::new(o.x as f64, o.y as f64, o.z as f64),
-        quaternion: [q[0] as f64, q[1] as f64, q[2] as f64, q[3] as f64],
-        velocity_frd: V3::new(o.vx as f64, o.vy as f64, o.vz as f64),
-        rates_frd: V3::new(o.rollspeed as f64, o.pitchspeed as f64, o.yawspeed as f64),
     }
 }

@@ -1,7 +1,7 @@
 //! QGroundControl's `.params` format: tab-separated
 //! `vehicle-id  component-id  name  value  type`, `#` comments.
 
-use super::{ParamError, ParamStore, ParamType};
+use super::{Param, ParamError, ParamStore, ParamType};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -38,15 +38,13 @@ pub fn apply_str(store: &mut ParamStore, text: &str, origin: &str) -> Result<usi
             .ok()
             .and_then(ParamType::from_code)
             .ok_or_else(|| syntax(format!("type `{}` is not 9 (REAL32) or 6 (INT32)", cols[4])))?;
-        let (index, q) = ParamStore::check(cols[2], value, Some(kind)).map_err(|source| ParamsFileError::Value {
-            path: origin.into(),
-            line: n + 1,
-            source,
-        })?;
-        updates.push((index, q));
+        let value_error = |source| ParamsFileError::Value { path: origin.into(), line: n + 1, source };
+        let param = Param::from_name(cols[2]).ok_or_else(|| value_error(ParamError::Unknown(cols[2].to_string())))?;
+        let q = ParamStore::check(param, value, Some(kind)).map_err(value_error)?;
+        updates.push((param, q));
     }
-    for &(i, q) in &updates {
-        store.values[i] = q;
+    for &(param, q) in &updates {
+        store.values[param.index()] = q;
     }
     Ok(updates.len())
 }
@@ -65,7 +63,8 @@ pub fn to_string(store: &ParamStore, header: &[&str], sysid: u8, compid: u8) -> 
         let _ = writeln!(s, "# {h}");
     }
     s.push_str("#\n# Vehicle-Id\tComponent-Id\tName\tValue\tType\n");
-    for (d, v) in store.iter() {
+    for (p, v) in store.iter() {
+        let d = p.def();
         let value = match d.kind {
             ParamType::Real32 => format!("{}", v as f32),
             ParamType::Int32 => format!("{}", v as i64),
@@ -88,11 +87,11 @@ mod tests {
     #[test]
     fn round_trip_is_exact() {
         let mut a = ParamStore::default();
-        a.set("AC_K2_P", 1.2345678e-4).unwrap();
-        a.set("RATE_CTRL", 2.0).unwrap();
+        a.set(Param::AC_K2_P, 1.2345678e-4).unwrap();
+        a.set(Param::RATE_CTRL, 2.0).unwrap();
         let text = to_string(&a, &["test"], 1, 1);
         let mut b = ParamStore::default();
-        b.set("AC_K2_P", 7.0).unwrap();
+        b.set(Param::AC_K2_P, 7.0).unwrap();
         assert_eq!(apply_str(&mut b, &text, "t").unwrap(), DEFINITIONS.len());
         assert_eq!(a, b);
     }
@@ -109,5 +108,7 @@ mod tests {
         assert!(e.contains("5 columns"), "{e}");
         let e = apply_str(&mut s, "1 1 RATE_CTRL 1 9\n", "f").unwrap_err().to_string();
         assert!(e.contains("type"), "{e}");
+        let e = apply_str(&mut s, "1 1 NO_SUCH 1 9\n", "f").unwrap_err().to_string();
+        assert!(e.contains("f:1") && e.contains("unknown parameter NO_SUCH"), "{e}");
     }
 }

@@ -1,13 +1,17 @@
 //! The typed parameter registry: every tunable of the autopilot with its type, default, range,
 //! unit and description, in a stable order (the MAVLink `param_index`).
 //!
+//! Code addresses a parameter by its typed id [`Param`] (`Param::MIS_TAKEOFF_ALT`); only the
+//! links from outside (ground stations, `.params` files) look names up, with
+//! [`Param::from_name`], and get a refusal for an unknown one.
+//!
 //! REAL32 values are held exactly as they travel on the wire (rounded to f32), so the value a
 //! ground station reads back is the value the controller flies.
 
 pub mod file;
 mod table;
 
-pub use table::DEFINITIONS;
+pub use table::{Param, DEFINITIONS};
 
 /// MAVLink parameter types used here.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -49,6 +53,33 @@ pub struct ParamDef {
     pub description: &'static str,
 }
 
+impl Param {
+    /// The definition: name, type, default, range, unit, description.
+    pub fn def(self) -> &'static ParamDef {
+        &DEFINITIONS[self as usize]
+    }
+
+    /// The MAVLink `param_id` (at most 16 characters).
+    pub fn name(self) -> &'static str {
+        self.def().name
+    }
+
+    /// The MAVLink `param_index`.
+    pub fn index(self) -> usize {
+        self as usize
+    }
+
+    /// The parameter at `param_index`, if there is one.
+    pub fn from_index(index: usize) -> Option<Self> {
+        Self::ALL.get(index).copied()
+    }
+
+    /// The parameter called `name`, if there is one.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.iter().copied().find(|p| p.name() == name)
+    }
+}
+
 /// Why a value was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ParamError {
@@ -85,6 +116,7 @@ pub fn quantize(kind: ParamType, v: f64) -> f64 {
 }
 
 impl ParamStore {
+    /// The number of parameters (MAVLink `param_count`).
     pub fn len(&self) -> usize {
         self.values.len()
     }
@@ -93,56 +125,45 @@ impl ParamStore {
         self.values.is_empty()
     }
 
-    /// The index of `name`.
-    pub fn index_of(name: &str) -> Option<usize> {
-        DEFINITIONS.iter().position(|d| d.name == name)
+    /// The value of `param`.
+    #[inline]
+    pub fn get(&self, param: Param) -> f64 {
+        self.values[param.index()]
     }
 
-    pub fn def(index: usize) -> Option<&'static ParamDef> {
-        DEFINITIONS.get(index)
-    }
-
-    /// Value by name; panics on a name that is not in the table (a programming error).
-    pub fn get(&self, name: &str) -> f64 {
-        self.values[Self::index_of(name).unwrap_or_else(|| panic!("no parameter {name}"))]
-    }
-
-    pub fn get_index(&self, index: usize) -> Option<f64> {
-        self.values.get(index).copied()
-    }
-
-    /// Checks a value for `name` without storing it; returns the quantized value.
-    pub fn check(name: &str, value: f64, kind: Option<ParamType>) -> Result<(usize, f64), ParamError> {
-        let index = Self::index_of(name).ok_or_else(|| ParamError::Unknown(name.to_string()))?;
-        let d = &DEFINITIONS[index];
+    /// Checks a value for `param` without storing it (`kind`: the type the value arrived
+    /// with, if known); returns the quantized value.
+    pub fn check(param: Param, value: f64, kind: Option<ParamType>) -> Result<f64, ParamError> {
+        let d = param.def();
+        let name = || d.name.to_string();
         if let Some(k) = kind {
             if k != d.kind {
-                return Err(ParamError::WrongType { name: name.into(), expected: d.kind, got: k });
+                return Err(ParamError::WrongType { name: name(), expected: d.kind, got: k });
             }
         }
         if !value.is_finite() {
-            return Err(ParamError::NotFinite { name: name.into(), value });
+            return Err(ParamError::NotFinite { name: name(), value });
         }
         if d.kind == ParamType::Int32 && value.fract() != 0.0 {
-            return Err(ParamError::NotInteger { name: name.into(), value });
+            return Err(ParamError::NotInteger { name: name(), value });
         }
         let q = quantize(d.kind, value);
         if q < quantize(d.kind, d.min) || q > quantize(d.kind, d.max) {
-            return Err(ParamError::OutOfRange { name: name.into(), value, min: d.min, max: d.max });
+            return Err(ParamError::OutOfRange { name: name(), value, min: d.min, max: d.max });
         }
-        Ok((index, q))
-    }
-
-    /// Sets `name` after [`Self::check`]; returns the stored value.
-    pub fn set(&mut self, name: &str, value: f64) -> Result<f64, ParamError> {
-        let (i, q) = Self::check(name, value, None)?;
-        self.values[i] = q;
         Ok(q)
     }
 
-    /// (definition, value) pairs in index order.
-    pub fn iter(&self) -> impl Iterator<Item = (&'static ParamDef, f64)> + '_ {
-        DEFINITIONS.iter().zip(self.values.iter().copied())
+    /// Sets `param` after [`Self::check`]; returns the stored value.
+    pub fn set(&mut self, param: Param, value: f64) -> Result<f64, ParamError> {
+        let q = Self::check(param, value, None)?;
+        self.values[param.index()] = q;
+        Ok(q)
+    }
+
+    /// (parameter, value) pairs in index order.
+    pub fn iter(&self) -> impl Iterator<Item = (Param, f64)> + '_ {
+        Param::ALL.iter().copied().zip(self.values.iter().copied())
     }
 }
 
@@ -153,6 +174,12 @@ mod tests {
     #[test]
     fn names_are_unique_short_and_defaults_in_range() {
         let mut seen = std::collections::HashSet::new();
+        assert_eq!(Param::ALL.len(), DEFINITIONS.len());
+        for (i, p) in Param::ALL.iter().enumerate() {
+            assert_eq!((p.index(), Param::from_index(i), Param::from_name(p.name())), (i, Some(*p), Some(*p)));
+        }
+        assert_eq!(Param::from_name("NO_SUCH"), None);
+        assert_eq!(Param::from_index(DEFINITIONS.len()), None);
         for d in DEFINITIONS {
             assert!(d.name.len() <= 16, "{} longer than 16", d.name);
             assert!(seen.insert(d.name), "{} twice", d.name);
@@ -164,16 +191,15 @@ mod tests {
     #[test]
     fn bad_values_are_refused_and_leave_the_old_value() {
         let mut s = ParamStore::default();
-        let old = s.get("AC_K1_P");
-        assert!(matches!(s.set("AC_K1_P", f64::NAN), Err(ParamError::NotFinite { .. })));
-        assert!(matches!(s.set("AC_K1_P", -1.0), Err(ParamError::OutOfRange { .. })));
-        assert!(matches!(s.set("NO_SUCH", 1.0), Err(ParamError::Unknown(_))));
-        assert!(matches!(s.set("RATE_CTRL", 1.5), Err(ParamError::NotInteger { .. })));
+        let old = s.get(Param::AC_K1_P);
+        assert!(matches!(s.set(Param::AC_K1_P, f64::NAN), Err(ParamError::NotFinite { .. })));
+        assert!(matches!(s.set(Param::AC_K1_P, -1.0), Err(ParamError::OutOfRange { .. })));
+        assert!(matches!(s.set(Param::RATE_CTRL, 1.5), Err(ParamError::NotInteger { .. })));
         assert!(matches!(
-            ParamStore::check("RATE_CTRL", 1.0, Some(ParamType::Real32)),
+            ParamStore::check(Param::RATE_CTRL, 1.0, Some(ParamType::Real32)),
             Err(ParamError::WrongType { .. })
         ));
-        assert_eq!(s.get("AC_K1_P"), old);
-        assert_eq!(s.set("AC_K1_P", 0.1).unwrap(), 0.1f32 as f64);
+        assert_eq!(s.get(Param::AC_K1_P), old);
+        assert_eq!(s.set(Param::AC_K1_P, 0.1).unwrap(), 0.1f32 as f64);
     }
 }

@@ -1,146 +1,139 @@
-//! The parameter table. Order is the MAVLink `param_index` and must only ever be appended to.
+//! The parameter table. The order is the MAVLink `param_index` and must only ever be appended
+//! to: ground stations cache parameters by index.
 //!
 //! Axis suffixes: `_P/_Q/_R` are the body-rate axes p, q, r; `_X/_Y/_Z` the position axes.
+//!
+//! Each line `NAME: type, default, min, max, "unit", "description";` becomes a variant
+//! [`Param::NAME`] and an entry of [`DEFINITIONS`], so code names a parameter by a typed id and
+//! a misspelt name does not compile.
 
-use super::{ParamDef, ParamType::Int32 as I, ParamType::Real32 as F};
+use super::{ParamDef, ParamType};
 
-const fn p(
-    name: &'static str,
-    kind: super::ParamType,
-    default: f64,
-    min: f64,
-    max: f64,
-    unit: &'static str,
-    description: &'static str,
-) -> ParamDef {
-    ParamDef { name, kind, default, min, max, unit, description }
+macro_rules! parameters {
+    ($( $(#[$attr:meta])* $name:ident : $kind:ident, $default:expr, $min:expr, $max:expr, $unit:expr, $description:expr; )*) => {
+        /// Every parameter, named as a ground station sees it. The discriminant is its index.
+        #[allow(non_camel_case_types)]
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+        #[repr(u16)]
+        pub enum Param {
+            $( $(#[$attr])* $name, )*
+        }
+
+        impl Param {
+            /// Every parameter, in index order.
+            pub const ALL: &'static [Param] = &[ $( Param::$name, )* ];
+        }
+
+        /// Every parameter's definition, in index order (indexed by `Param as usize`).
+        pub static DEFINITIONS: &[ParamDef] = &[
+            $( ParamDef {
+                name: stringify!($name),
+                kind: ParamType::$kind,
+                default: $default,
+                min: $min,
+                max: $max,
+                unit: $unit,
+                description: $description,
+            }, )*
+        ];
+    };
 }
 
-/// Every parameter, in index order. Defaults: the SITL set stable at a 1 kHz rate loop with the
-/// rotor plant (params/README.md); the paper's sets are in `params/paper_eq*.params`.
-pub static DEFINITIONS: &[ParamDef] = &[
+// Defaults: the SITL set stable at a 1 kHz rate loop with the rotor plant (params/README.md);
+// the paper's sets are in `params/paper_eq*.params`.
+parameters! {
     // Rate-loop selection and shared adaptive gains (Theorems 3.1 and 3.2).
-    p("RATE_CTRL", I, 1.0, 0.0, 3.0, "", "Rate controller: 0 PID, 1 ECAA (Thm 3.1), 2 new scheme (Thm 3.2), 3 ASMC"),
-    p("AC_K1_P", F, 25.0, 0.0, 1e5, "1/s", "K1 (eqs 23, 26, 33), roll-rate axis"),
-    p("AC_K1_Q", F, 25.0, 0.0, 1e5, "1/s", "K1 (eqs 23, 26, 33), pitch-rate axis"),
-    p("AC_K1_R", F, 10.0, 0.0, 1e5, "1/s", "K1 (eqs 23, 26, 33), yaw-rate axis"),
-    p("AC_K2_P", F, 0.01, 0.0, 100.0, "rad/s^2", "K2, robust term K2 chi (eqs 26, 33), roll-rate axis"),
-    p("AC_K2_Q", F, 0.01, 0.0, 100.0, "rad/s^2", "K2, robust term K2 chi (eqs 26, 33), pitch-rate axis"),
-    p("AC_K2_R", F, 0.01, 0.0, 100.0, "rad/s^2", "K2, robust term K2 chi (eqs 26, 33), yaw-rate axis"),
-    p("AC_CHI_EPS", F, 0.0, 0.0, 10.0, "rad/s", "chi boundary layer: 0 = sgn (paper), > 0 = sat(x/eps)"),
-    p(
-        "AC_I_X",
-        F,
-        0.16,
-        1e-4,
-        100.0,
-        "kg m^2",
-        "Initial inertia guess Ix (w3 estimate at t = 0; nominal for ASMC/PID)",
-    ),
-    p("AC_I_Y", F, 0.16, 1e-4, 100.0, "kg m^2", "Initial inertia guess Iy"),
-    p("AC_I_Z", F, 0.32, 1e-4, 100.0, "kg m^2", "Initial inertia guess Iz"),
-    // ECAA adaptation gains, eq (27) (printed as Lambda in eq 45: control.md 5).
-    p("ECAA_G1_P", F, 0.1, 0.0, 1e6, "", "ECAA Gamma1 (w1 adaptation, eq 27), p"),
-    p("ECAA_G1_Q", F, 0.1, 0.0, 1e6, "", "ECAA Gamma1, q"),
-    p("ECAA_G1_R", F, 0.1, 0.0, 1e6, "", "ECAA Gamma1, r"),
-    p("ECAA_G2_P", F, 0.1, 0.0, 1e6, "", "ECAA Gamma2 (w2 adaptation, eq 27), p"),
-    p("ECAA_G2_Q", F, 0.1, 0.0, 1e6, "", "ECAA Gamma2, q"),
-    p("ECAA_G2_R", F, 0.1, 0.0, 1e6, "", "ECAA Gamma2, r"),
-    p("ECAA_G3_P", F, 0.05, 0.0, 1e6, "", "ECAA Gamma3 (inertia adaptation, eq 27), p"),
-    p("ECAA_G3_Q", F, 0.05, 0.0, 1e6, "", "ECAA Gamma3, q"),
-    p("ECAA_G3_R", F, 0.05, 0.0, 1e6, "", "ECAA Gamma3, r"),
-    p("ECAA_W3_MIN", F, 0.0, 0.0, 100.0, "kg m^2", "ECAA projection floor on the inertia estimate (0 = off, paper)"),
-    // New-scheme gains, eq (35) (printed as Gamma in eq 46: control.md 5).
-    p("NEW_L1_P", F, 0.1, 0.0, 1e6, "", "New scheme Lambda1 (rho1, eq 35), p"),
-    p("NEW_L1_Q", F, 0.1, 0.0, 1e6, "", "New scheme Lambda1, q"),
-    p("NEW_L1_R", F, 0.1, 0.0, 1e6, "", "New scheme Lambda1, r"),
-    p("NEW_L2_P", F, 0.05, 0.0, 1e6, "", "New scheme Lambda2 (rho2, eq 35), p"),
-    p("NEW_L2_Q", F, 0.05, 0.0, 1e6, "", "New scheme Lambda2, q"),
-    p("NEW_L2_R", F, 0.05, 0.0, 1e6, "", "New scheme Lambda2, r"),
-    p("NEW_L3_P", F, 1e-3, 0.0, 1e3, "", "New scheme Lambda3 (rho3, eq 35), p"),
-    p("NEW_L3_Q", F, 1e-3, 0.0, 1e3, "", "New scheme Lambda3, q"),
-    p("NEW_L3_R", F, 1e-3, 0.0, 1e3, "", "New scheme Lambda3, r"),
-    p(
-        "NEW_DRHO3",
-        I,
-        0.0,
-        0.0,
-        2.0,
-        "",
-        "d(rho3)/d(nu) in eq 34: 0 paper (S frozen), 1 exact own-axis, 2 full Jacobian",
-    ),
-    p("NEW_W3_MIN", F, 0.0, 0.0, 100.0, "kg m^2", "New scheme floor on theta3 in the torque (0 = off, paper)"),
-    // ASMC baseline (control.md 6).
-    p("ASMC_C_P", F, 25.0, 0.0, 1e5, "1/s", "ASMC sliding gain c, p"),
-    p("ASMC_C_Q", F, 25.0, 0.0, 1e5, "1/s", "ASMC sliding gain c, q"),
-    p("ASMC_C_R", F, 10.0, 0.0, 1e5, "1/s", "ASMC sliding gain c, r"),
-    p("ASMC_GAMMA", F, 50.0, 0.0, 1e7, "", "ASMC switching-gain adaptation gamma (all axes)"),
-    p("ASMC_EPS", F, 0.01, 0.0, 10.0, "rad/s", "ASMC band epsilon of Plestan's law"),
-    p("ASMC_MU", F, 0.01, 0.0, 100.0, "rad/s^2", "ASMC floor mu of the switching gain"),
-    p("ASMC_K0", F, 0.1, 0.0, 100.0, "rad/s^2", "ASMC initial switching gain"),
-    p("ASMC_LAW", I, 0.0, 0.0, 1.0, "", "ASMC gain law: 0 Plestan 2010, 1 Huang 2008"),
-    p("ASMC_PHI", F, 0.05, 0.0, 10.0, "rad/s", "ASMC boundary layer: 0 = sgn, > 0 = sat(s/phi)"),
+    RATE_CTRL: Int32, 1.0, 0.0, 3.0, "", "Rate controller: 0 PID, 1 ECAA (Thm 3.1), 2 new scheme (Thm 3.2), 3 ASMC";
+    AC_K1_P: Real32, 25.0, 0.0, 1e5, "1/s", "K1 (eqs 23, 26, 33), roll-rate axis";
+    AC_K1_Q: Real32, 25.0, 0.0, 1e5, "1/s", "K1 (eqs 23, 26, 33), pitch-rate axis";
+    AC_K1_R: Real32, 10.0, 0.0, 1e5, "1/s", "K1 (eqs 23, 26, 33), yaw-rate axis";
+    AC_K2_P: Real32, 0.01, 0.0, 100.0, "rad/s^2", "K2, robust term K2 chi (eqs 26, 33), roll-rate axis";
+    AC_K2_Q: Real32, 0.01, 0.0, 100.0, "rad/s^2", "K2, robust term K2 chi (eqs 26, 33), pitch-rate axis";
+    AC_K2_R: Real32, 0.01, 0.0, 100.0, "rad/s^2", "K2, robust term K2 chi (eqs 26, 33), yaw-rate axis";
+    AC_CHI_EPS: Real32, 0.0, 0.0, 10.0, "rad/s", "chi boundary layer: 0 = sgn (paper), > 0 = sat(x/eps)";
+    AC_I_X: Real32, 0.16, 1e-4, 100.0, "kg m^2", "Initial inertia guess Ix (w3 estimate at t = 0; nominal for ASMC/PID)";
+    AC_I_Y: Real32, 0.16, 1e-4, 100.0, "kg m^2", "Initial inertia guess Iy";
+    AC_I_Z: Real32, 0.32, 1e-4, 100.0, "kg m^2", "Initial inertia guess Iz";
+    // ECAA adaptation gains Γ of eq (27). The paper prints the values of (45)/(48) under the
+    // symbol Λ, but its sentences give them to ECAA's laws (26)-(27), and ECAA's gains are the
+    // "higher" ones: the sentences are taken as right and the symbols as swapped.
+    ECAA_G1_P: Real32, 0.1, 0.0, 1e6, "", "ECAA Gamma1 (w1 adaptation, eq 27), p";
+    ECAA_G1_Q: Real32, 0.1, 0.0, 1e6, "", "ECAA Gamma1, q";
+    ECAA_G1_R: Real32, 0.1, 0.0, 1e6, "", "ECAA Gamma1, r";
+    ECAA_G2_P: Real32, 0.1, 0.0, 1e6, "", "ECAA Gamma2 (w2 adaptation, eq 27), p";
+    ECAA_G2_Q: Real32, 0.1, 0.0, 1e6, "", "ECAA Gamma2, q";
+    ECAA_G2_R: Real32, 0.1, 0.0, 1e6, "", "ECAA Gamma2, r";
+    ECAA_G3_P: Real32, 0.05, 0.0, 1e6, "", "ECAA Gamma3 (inertia adaptation, eq 27), p";
+    ECAA_G3_Q: Real32, 0.05, 0.0, 1e6, "", "ECAA Gamma3, q";
+    ECAA_G3_R: Real32, 0.05, 0.0, 1e6, "", "ECAA Gamma3, r";
+    ECAA_W3_MIN: Real32, 0.0, 0.0, 100.0, "kg m^2", "ECAA projection floor on the inertia estimate (0 = off, paper)";
+    // New-scheme gains Λ of eq (35), printed as Γ in (46)/(49) (the swap above).
+    NEW_L1_P: Real32, 0.1, 0.0, 1e6, "", "New scheme Lambda1 (rho1, eq 35), p";
+    NEW_L1_Q: Real32, 0.1, 0.0, 1e6, "", "New scheme Lambda1, q";
+    NEW_L1_R: Real32, 0.1, 0.0, 1e6, "", "New scheme Lambda1, r";
+    NEW_L2_P: Real32, 0.05, 0.0, 1e6, "", "New scheme Lambda2 (rho2, eq 35), p";
+    NEW_L2_Q: Real32, 0.05, 0.0, 1e6, "", "New scheme Lambda2, q";
+    NEW_L2_R: Real32, 0.05, 0.0, 1e6, "", "New scheme Lambda2, r";
+    NEW_L3_P: Real32, 1e-3, 0.0, 1e3, "", "New scheme Lambda3 (rho3, eq 35), p";
+    NEW_L3_Q: Real32, 1e-3, 0.0, 1e3, "", "New scheme Lambda3, q";
+    NEW_L3_R: Real32, 1e-3, 0.0, 1e3, "", "New scheme Lambda3, r";
+    NEW_DRHO3: Int32, 0.0, 0.0, 2.0, "", "d(rho3)/d(nu) in eq 34: 0 paper (S frozen), 1 exact own-axis, 2 full Jacobian";
+    NEW_W3_MIN: Real32, 0.0, 0.0, 100.0, "kg m^2", "New scheme floor on theta3 in the torque (0 = off, paper)";
+    // ASMC baseline (the paper's reference for it is not available: a stand-in, see control/rate/asmc.rs).
+    ASMC_C_P: Real32, 25.0, 0.0, 1e5, "1/s", "ASMC sliding gain c, p";
+    ASMC_C_Q: Real32, 25.0, 0.0, 1e5, "1/s", "ASMC sliding gain c, q";
+    ASMC_C_R: Real32, 10.0, 0.0, 1e5, "1/s", "ASMC sliding gain c, r";
+    ASMC_GAMMA: Real32, 50.0, 0.0, 1e7, "", "ASMC switching-gain adaptation gamma (all axes)";
+    ASMC_EPS: Real32, 0.01, 0.0, 10.0, "rad/s", "ASMC band epsilon of Plestan's law";
+    ASMC_MU: Real32, 0.01, 0.0, 100.0, "rad/s^2", "ASMC floor mu of the switching gain";
+    ASMC_K0: Real32, 0.1, 0.0, 100.0, "rad/s^2", "ASMC initial switching gain";
+    ASMC_LAW: Int32, 0.0, 0.0, 1.0, "", "ASMC gain law: 0 Plestan 2010, 1 Huang 2008";
+    ASMC_PHI: Real32, 0.05, 0.0, 10.0, "rad/s", "ASMC boundary layer: 0 = sgn, > 0 = sat(s/phi)";
     // PID baseline.
-    p("PID_P_P", F, 25.0, 0.0, 1e5, "1/s", "PID rate loop proportional gain, p"),
-    p("PID_P_Q", F, 25.0, 0.0, 1e5, "1/s", "PID proportional gain, q"),
-    p("PID_P_R", F, 10.0, 0.0, 1e5, "1/s", "PID proportional gain, r"),
-    p("PID_I_P", F, 125.0, 0.0, 1e7, "1/s^2", "PID integral gain, p"),
-    p("PID_I_Q", F, 125.0, 0.0, 1e7, "1/s^2", "PID integral gain, q"),
-    p("PID_I_R", F, 50.0, 0.0, 1e7, "1/s^2", "PID integral gain, r"),
-    p("PID_D_P", F, 0.0, 0.0, 100.0, "", "PID derivative gain, p"),
-    p("PID_D_Q", F, 0.0, 0.0, 100.0, "", "PID derivative gain, q"),
-    p("PID_D_R", F, 0.0, 0.0, 100.0, "", "PID derivative gain, r"),
-    p("PID_D_TF", F, 0.002, 1e-5, 1.0, "s", "PID derivative filter time constant"),
-    p("PID_I_LIM", F, 0.5, 0.0, 100.0, "rad", "PID integrator limit (sampled mode)"),
+    PID_P_P: Real32, 25.0, 0.0, 1e5, "1/s", "PID rate loop proportional gain, p";
+    PID_P_Q: Real32, 25.0, 0.0, 1e5, "1/s", "PID proportional gain, q";
+    PID_P_R: Real32, 10.0, 0.0, 1e5, "1/s", "PID proportional gain, r";
+    PID_I_P: Real32, 125.0, 0.0, 1e7, "1/s^2", "PID integral gain, p";
+    PID_I_Q: Real32, 125.0, 0.0, 1e7, "1/s^2", "PID integral gain, q";
+    PID_I_R: Real32, 50.0, 0.0, 1e7, "1/s^2", "PID integral gain, r";
+    PID_D_P: Real32, 0.0, 0.0, 100.0, "", "PID derivative gain, p";
+    PID_D_Q: Real32, 0.0, 0.0, 100.0, "", "PID derivative gain, q";
+    PID_D_R: Real32, 0.0, 0.0, 100.0, "", "PID derivative gain, r";
+    PID_D_TF: Real32, 0.002, 1e-5, 1.0, "s", "PID derivative filter time constant";
+    PID_I_LIM: Real32, 0.5, 0.0, 100.0, "rad", "PID integrator limit (sampled mode)";
     // Outer loop: virtual PD (eq 7), thrust/attitude extraction (eqs 13-20), attitude -> rate.
-    p("PD_KP_X", F, 1.0, 0.0, 1e3, "1/s^2", "Position PD K_P (eq 7), x"),
-    p("PD_KP_Y", F, 1.0, 0.0, 1e3, "1/s^2", "Position PD K_P, y"),
-    p("PD_KP_Z", F, 1.0, 0.0, 1e3, "1/s^2", "Position PD K_P, z"),
-    p("PD_KD_X", F, 2.0, 0.0, 1e3, "1/s", "Position PD K_D (eq 7), x"),
-    p("PD_KD_Y", F, 2.0, 0.0, 1e3, "1/s", "Position PD K_D, y"),
-    p("PD_KD_Z", F, 2.0, 0.0, 1e3, "1/s", "Position PD K_D, z"),
-    p("ATT_K_ROLL", F, 6.0, 0.0, 1e3, "1/s", "Attitude to rate gain K_eta, roll"),
-    p("ATT_K_PITCH", F, 6.0, 0.0, 1e3, "1/s", "Attitude to rate gain K_eta, pitch"),
-    p("ATT_K_YAW", F, 3.0, 0.0, 1e3, "1/s", "Attitude to rate gain K_eta, yaw"),
-    p("ATT_TF", F, 0.01, 1e-4, 1.0, "s", "Dirty-derivative time constant T_f of the attitude feed-forward"),
-    p("ATT_FF", I, 1.0, 0.0, 1.0, "", "Attitude-rate feed-forward: 1 on, 0 only the yaw rate"),
-    p("CTRL_DRAG_VEL", I, 0.0, 0.0, 1.0, "", "Drag compensation velocity: 0 actual (eqs 8-18), 1 desired (eqs 19-20)"),
-    p("CTRL_THR_MODE", I, 0.0, 0.0, 1.0, "", "Thrust: 0 projection on the body axis (eq 18), 1 norm (eq 15)"),
-    p("CTRL_THR_MIN", F, -1.0, -1.0, 1e3, "N", "Lower clamp on the total thrust (-1 = unclamped, paper)"),
-    p("VEH_MASS", F, 2.4, 0.01, 1e3, "kg", "Vehicle mass m known to the outer loop (Table 1)"),
-    p("VEH_DRAG", F, 0.95, 0.0, 1e3, "N s/m", "Translational drag k_t known to the outer loop (Table 1)"),
-    p("VEH_GRAVITY", F, 9.8, 1.0, 20.0, "m/s^2", "Gravity g (Table 1)"),
+    PD_KP_X: Real32, 1.0, 0.0, 1e3, "1/s^2", "Position PD K_P (eq 7), x";
+    PD_KP_Y: Real32, 1.0, 0.0, 1e3, "1/s^2", "Position PD K_P, y";
+    PD_KP_Z: Real32, 1.0, 0.0, 1e3, "1/s^2", "Position PD K_P, z";
+    PD_KD_X: Real32, 2.0, 0.0, 1e3, "1/s", "Position PD K_D (eq 7), x";
+    PD_KD_Y: Real32, 2.0, 0.0, 1e3, "1/s", "Position PD K_D, y";
+    PD_KD_Z: Real32, 2.0, 0.0, 1e3, "1/s", "Position PD K_D, z";
+    ATT_K_ROLL: Real32, 6.0, 0.0, 1e3, "1/s", "Attitude to rate gain K_eta, roll";
+    ATT_K_PITCH: Real32, 6.0, 0.0, 1e3, "1/s", "Attitude to rate gain K_eta, pitch";
+    ATT_K_YAW: Real32, 3.0, 0.0, 1e3, "1/s", "Attitude to rate gain K_eta, yaw";
+    ATT_TF: Real32, 0.01, 1e-4, 1.0, "s", "Dirty-derivative time constant T_f of the attitude feed-forward";
+    ATT_FF: Int32, 1.0, 0.0, 1.0, "", "Attitude-rate feed-forward: 1 on, 0 only the yaw rate";
+    CTRL_DRAG_VEL: Int32, 0.0, 0.0, 1.0, "", "Drag compensation velocity: 0 actual (eqs 8-18), 1 desired (eqs 19-20)";
+    CTRL_THR_MODE: Int32, 0.0, 0.0, 1.0, "", "Thrust: 0 projection on the body axis (eq 18), 1 norm (eq 15)";
+    CTRL_THR_MIN: Real32, -1.0, -1.0, 1e3, "N", "Lower clamp on the total thrust (-1 = unclamped, paper)";
+    VEH_MASS: Real32, 2.4, 0.01, 1e3, "kg", "Vehicle mass m known to the outer loop (Table 1)";
+    VEH_DRAG: Real32, 0.95, 0.0, 1e3, "N s/m", "Translational drag k_t known to the outer loop (Table 1)";
+    VEH_GRAVITY: Real32, 9.8, 1.0, 20.0, "m/s^2", "Gravity g (Table 1)";
     // Loop rates, actuator output and airframe (SITL).
-    p(
-        "RATE_LOOP_HZ",
-        I,
-        1000.0,
-        50.0,
-        100000.0,
-        "Hz",
-        "Rate-loop frequency = HIL lockstep rate asked of the simulator",
-    ),
-    p("POS_LOOP_HZ", I, 1000.0, 10.0, 100000.0, "Hz", "Position-loop frequency (a divider of the rate loop)"),
-    p(
-        "HIL_ACT_MODE",
-        I,
-        0.0,
-        0.0,
-        1.0,
-        "",
-        "HIL_ACTUATOR_CONTROLS content: 0 normalized motors (PX4), 1 wrench u, tau (ideal-wrench plant)",
-    ),
-    p("MIX_ARM_LEN", F, 0.25, 0.01, 10.0, "m", "Mixer: rotor arm length (quad-X)"),
-    p("MIX_THR_MAX", F, 11.76, 0.01, 1e3, "N", "Mixer: thrust of one rotor at full command"),
-    p("MIX_YAW_KM", F, 0.016, 1e-5, 1.0, "m", "Mixer: yaw torque per newton of rotor thrust"),
-    p("MPC_TKO_SPEED", F, 1.0, 0.1, 10.0, "m/s", "Take-off climb speed"),
-    p("MPC_LAND_SPEED", F, 0.7, 0.1, 10.0, "m/s", "Landing descent speed"),
-    p("MIS_TAKEOFF_ALT", F, 2.5, 0.1, 1000.0, "m", "Default take-off altitude"),
-    p("MPC_XY_CRUISE", F, 5.0, 0.1, 20.0, "m/s", "Cruise speed of automatic moves (goto, reposition, return)"),
-    p("MPC_ACC_HOR", F, 1.5, 0.1, 10.0, "m/s^2", "Acceleration of automatic moves"),
-    p("MPC_TILTMAX_AIR", F, 35.0, 5.0, 89.0, "deg", "Largest tilt the position loop may command"),
-    p("RTL_RETURN_ALT", F, 10.0, 0.0, 500.0, "m", "Return-to-launch altitude above home"),
-    p("COM_OF_LOSS_T", F, 1.0, 0.1, 60.0, "s", "Offboard set points older than this count as lost (then hold)"),
-    p("COM_OBL_LAND_T", F, 5.0, 0.0, 600.0, "s", "After losing offboard: hold this long, then land"),
-    p("COM_DISARM_LAND", F, 0.5, 0.0, 20.0, "s", "Disarm this long after touchdown"),
-];
+    RATE_LOOP_HZ: Int32, 1000.0, 50.0, 100000.0, "Hz", "Rate-loop frequency = HIL lockstep rate asked of the simulator";
+    POS_LOOP_HZ: Int32, 1000.0, 10.0, 100000.0, "Hz", "Position-loop frequency (a divider of the rate loop)";
+    HIL_ACT_MODE: Int32, 0.0, 0.0, 1.0, "", "HIL_ACTUATOR_CONTROLS content: 0 normalized motors (PX4), 1 wrench u, tau (ideal-wrench plant)";
+    MIX_ARM_LEN: Real32, 0.25, 0.01, 10.0, "m", "Mixer: rotor arm length (quad-X)";
+    MIX_THR_MAX: Real32, 11.76, 0.01, 1e3, "N", "Mixer: thrust of one rotor at full command";
+    MIX_YAW_KM: Real32, 0.016, 1e-5, 1.0, "m", "Mixer: yaw torque per newton of rotor thrust";
+    MPC_TKO_SPEED: Real32, 1.0, 0.1, 10.0, "m/s", "Take-off climb speed";
+    MPC_LAND_SPEED: Real32, 0.7, 0.1, 10.0, "m/s", "Landing descent speed";
+    MIS_TAKEOFF_ALT: Real32, 2.5, 0.1, 1000.0, "m", "Default take-off altitude";
+    MPC_XY_CRUISE: Real32, 5.0, 0.1, 20.0, "m/s", "Cruise speed of automatic moves (goto, reposition, return)";
+    MPC_ACC_HOR: Real32, 1.5, 0.1, 10.0, "m/s^2", "Acceleration of automatic moves";
+    MPC_TILTMAX_AIR: Real32, 35.0, 5.0, 89.0, "deg", "Largest tilt the position loop may command";
+    RTL_RETURN_ALT: Real32, 10.0, 0.0, 500.0, "m", "Return-to-launch altitude above home";
+    COM_OF_LOSS_T: Real32, 1.0, 0.1, 60.0, "s", "Offboard set points older than this count as lost (then hold)";
+    COM_OBL_LAND_T: Real32, 5.0, 0.0, 600.0, "s", "After losing offboard: hold this long, then land";
+    COM_DISARM_LAND: Real32, 0.5, 0.0, 20.0, "s", "Disarm this long after touchdown";
+}

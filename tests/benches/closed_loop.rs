@@ -6,7 +6,7 @@
 
 use autopilot::experiment::{paper_run, simulate, Mode, Variant};
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use sitl::{ActuatorInput, Plant, PlantState, Scenario};
+use plant::{ActuatorInput, Plant, PlantState, Scenario};
 use std::hint::black_box;
 
 const SIM_SECONDS: f64 = 0.2;

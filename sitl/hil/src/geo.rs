@@ -1,8 +1,11 @@
-//! Geodesy for the simulator: a local tangent plane around the home position.
+//! Home and the local tangent plane around it, shared by the plant (GPS, barometer) and the
+//! autopilot (global set points, telemetry).
 //!
-//! The plant flies within a few kilometres of home, so an equirectangular projection on a
+//! A SITL flight stays within a few kilometres of home, so an equirectangular projection on a
 //! sphere of the WGS84 equatorial radius is enough (PX4's SIH and jMAVSim use the same
-//! approximation): north = R·Δlat, east = R·cos(lat0)·Δlon, up = alt − alt0.
+//! approximation): north = R·Δlat, east = R·cos(lat0)·Δlon, down = alt0 − alt. Within 5 km the
+//! error against WGS84 is below a metre, and the two ends agree exactly because they run this
+//! same code.
 
 use serde::{Deserialize, Serialize};
 
@@ -25,6 +28,13 @@ impl Default for Home {
     /// PX4's default SITL home (Zurich, `PX4_HOME_LAT/LON/ALT`).
     fn default() -> Self {
         Self { lat: 47.397742, lon: 8.545594, alt: 488.0 }
+    }
+}
+
+impl Home {
+    /// The local tangent plane around this home.
+    pub fn plane(&self) -> LocalTangentPlane {
+        LocalTangentPlane::new(*self)
     }
 }
 

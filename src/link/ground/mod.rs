@@ -1,0 +1,261 @@
+//! The ground-station core: one incoming frame in, an [`Outbox`] out. No sockets, no clocks,
+//! no files: the shell ([`crate::link::io`]) moves the bytes and performs the [`Effect`]s.
+//!
+//! * [`params`]: the parameter protocol (list, read, set with the old value echoed on refusal);
+//! * [`commands`]: COMMAND_LONG / COMMAND_INT, one function per MAV_CMD returning its MAV_RESULT;
+//! * [`modes`]: DO_SET_MODE and SET_MODE, decoded by the personality;
+//! * [`setpoints`]: the offboard set-point messages;
+//! * telemetry builders live in [`crate::link::telemetry`].
+//!
+//! Rules every handler keeps, because clients wait seconds for their timeouts otherwise:
+//!
+//! * every request gets its answer or the protocol's own refusal at once (COMMAND_ACK
+//!   DENIED/FAILED/UNSUPPORTED, PARAM_VALUE with the old value), plus a STATUSTEXT saying why;
+//! * frames addressed to another system or component are ignored (target 0 means everyone;
+//!   this vehicle is system 1, component 1);
+//! * arming and mode changes are followed by a HEARTBEAT, so clients that decide their next
+//!   step from the last heartbeat (MAVSDK) see the new state.
+
+// Clients still send superseded messages, commands and frames (SET_MODE, PING, the *_INT
+// frames, REQUEST_AUTOPILOT_CAPABILITIES): they must be understood.
+#![allow(deprecated)]
+
+pub mod commands;
+pub mod modes;
+pub mod outbox;
+pub mod params;
+pub mod setpoints;
+
+#[cfg(test)]
+mod tests;
+
+pub use outbox::{Dest, Effect, Frame, Incoming, LinkId, Outbox, Outgoing, Payload, PendingAck, Route};
+
+use super::personality::Personality;
+use super::telemetry::builders::{self, View};
+use super::telemetry::Telemetry;
+use crate::flight::{Action, Setpoint};
+use crate::params::ParamStore;
+use crate::pilot::Pilot;
+use commands::Command;
+use hil::geo::{Home, LocalTangentPlane};
+use mavlink::dialects::common::{MavMessage, MavResult, MavSeverity, PING_DATA};
+use mavlink::MavHeader;
+use std::path::PathBuf;
+
+/// This vehicle's MAVLink component: the autopilot.
+pub const COMPONENT_ID: u8 = 1;
+
+/// The GCS side of the vehicle.
+pub struct GroundStation {
+    pub personality: Personality,
+    pub telemetry: Telemetry,
+    pub home: Home,
+    plane: LocalTangentPlane,
+    /// Where MAV_CMD_PREFLIGHT_STORAGE writes and reads the parameters.
+    pub params_file: PathBuf,
+    pub system_id: u8,
+    /// Scratch for [`Self::telemetry_due`].
+    due: Vec<u32>,
+}
+
+/// The sender of a request: where to answer and whom to address.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sender {
+    pub route: Route,
+    pub header: MavHeader,
+}
+
+impl Sender {
+    /// (system, component) of the sender, the target of our answers.
+    pub fn target(&self) -> (u8, u8) {
+        (self.header.system_id as u8, self.header.component_id)
+    }
+}
+
+impl GroundStation {
+    pub fn new(personality: Personality, home: Home, params_file: PathBuf) -> Self {
+        Self {
+            personality,
+            telemetry: Telemetry::default(),
+            home,
+            plane: home.plane(),
+            params_file,
+            system_id: 1,
+            due: Vec::new(),
+        }
+    }
+
+    /// True when a frame addressed to (`system`, `component`) is for this vehicle.
+    pub fn for_us(&self, system: u8, component: u8) -> bool {
+        (system == 0 || system == self.system_id) && (component == 0 || component == COMPONENT_ID)
+    }
+
+    /// What the telemetry builders read.
+    pub fn view<'a>(&'a self, pilot: &'a Pilot) -> View<'a> {
+        View { pilot, home: &self.home, plane: &self.plane, personality: self.personality }
+    }
+
+    /// The local tangent plane around home.
+    pub fn plane(&self) -> &LocalTangentPlane {
+        &self.plane
+    }
+
+    /// Handles one frame from a ground station.
+    pub fn handle(&mut self, pilot: &mut Pilot, incoming: Incoming) -> Outbox {
+        let mut out = Outbox::default();
+        let sender = Sender { route: incoming.route, header: incoming.header };
+        let message = match incoming.payload {
+            Payload::Message(m) => m,
+            Payload::UnknownCommand(u) => {
+                if self.for_us(u.target_system, u.target_component) {
+                    commands::unknown(&mut out, sender, u.command);
+                }
+                return out;
+            }
+        };
+        match *message {
+            MavMessage::PARAM_REQUEST_LIST(p) if self.for_us(p.target_system, p.target_component) => {
+                params::request_list(self, pilot, sender, &mut out);
+            }
+            MavMessage::PARAM_REQUEST_READ(p) if self.for_us(p.target_system, p.target_component) => {
+                params::request_read(self, pilot, sender, &p, &mut out);
+            }
+            MavMessage::PARAM_SET(p) if self.for_us(p.target_system, p.target_component) => {
+                params::set(self, pilot, sender, &p, &mut out);
+            }
+            MavMessage::COMMAND_LONG(c) if self.for_us(c.target_system, c.target_component) => {
+                commands::handle(self, pilot, sender, Command::from_long(&c), &mut out);
+            }
+            MavMessage::COMMAND_INT(c) if self.for_us(c.target_system, c.target_component) => {
+                commands::handle(self, pilot, sender, Command::from_int(&c), &mut out);
+            }
+            MavMessage::SET_MODE(m) if m.target_system == 0 || m.target_system == self.system_id => {
+                modes::set_mode_message(self, pilot, sender, m.custom_mode, &mut out);
+            }
+            MavMessage::SET_POSITION_TARGET_LOCAL_NED(s) if self.for_us(s.target_system, s.target_component) => {
+                let sp = setpoints::local(&s, pilot);
+                self.setpoint(pilot, sp, false, &mut out);
+            }
+            MavMessage::SET_POSITION_TARGET_GLOBAL_INT(s) if self.for_us(s.target_system, s.target_component) => {
+                let sp = setpoints::global(&s, &self.home, &self.plane);
+                self.setpoint(pilot, sp, true, &mut out);
+            }
+            MavMessage::SET_ATTITUDE_TARGET(s) if s.target_system == 0 || s.target_system == self.system_id => {
+                let sp = setpoints::attitude(&s, pilot);
+                self.setpoint(pilot, sp, false, &mut out);
+            }
+            MavMessage::PING(p) if p.target_system == 0 => {
+                let (target_system, target_component) = sender.target();
+                let reply = PING_DATA { time_usec: p.time_usec, seq: p.seq, target_system, target_component };
+                out.reply(sender.route, MavMessage::PING(reply));
+            }
+            _ => {}
+        }
+        out
+    }
+
+    /// A set point for the flight layer (refused with a STATUSTEXT when it does not decode).
+    fn setpoint(&mut self, pilot: &mut Pilot, sp: Result<Setpoint, &str>, global: bool, out: &mut Outbox) {
+        let sp = match sp {
+            Ok(sp) => sp,
+            Err(why) => return refuse(out, why),
+        };
+        // A set point is never refused by the flight layer: outside offboard it is kept for
+        // the next switch (MAVSDK sends one with the mode change).
+        let accepted = pilot.apply(&Action::Setpoint(sp)).is_ok();
+        let holding = pilot.mode() == crate::flight::Mode::Hold && pilot.flying();
+        if accepted && global && holding && self.personality.global_setpoint_enters_guided() {
+            let before = (pilot.armed(), pilot.mode());
+            if pilot.apply(&Action::Offboard { guided: true }).is_ok() && pilot.apply(&Action::Setpoint(sp)).is_ok() {
+                self.heartbeat_if_changed(pilot, before, out);
+            }
+        }
+    }
+
+    /// Broadcasts a HEARTBEAT when arming or the mode changed since `before`.
+    fn heartbeat_if_changed(&self, pilot: &Pilot, before: (bool, crate::flight::Mode), out: &mut Outbox) {
+        if (pilot.armed(), pilot.mode()) != before {
+            out.broadcast(self.heartbeat(pilot));
+        }
+    }
+
+    /// Applies `action`: ACCEPTED, or DENIED with a STATUSTEXT when it does not fit.
+    fn run(&self, pilot: &mut Pilot, action: &Action, out: &mut Outbox) -> MavResult {
+        let before = (pilot.armed(), pilot.mode());
+        match pilot.apply(action) {
+            Ok(()) => {
+                self.heartbeat_if_changed(pilot, before, out);
+                MavResult::MAV_RESULT_ACCEPTED
+            }
+            Err(why) => {
+                refuse(out, &format!("{action:?}: {why}"));
+                MavResult::MAV_RESULT_DENIED
+            }
+        }
+    }
+
+    /// The HEARTBEAT now.
+    pub fn heartbeat(&self, pilot: &Pilot) -> MavMessage {
+        builders::heartbeat(pilot, self.personality)
+    }
+
+    /// Appends to `out` the telemetry due at simulated time `time_usec`.
+    pub fn telemetry_due(&mut self, pilot: &Pilot, time_usec: u64, out: &mut Outbox) {
+        let mut due = std::mem::take(&mut self.due);
+        due.clear();
+        self.telemetry.due(time_usec, &mut due);
+        let view = self.view(pilot);
+        for &id in &due {
+            if let Some(m) = builders::build(id, &view) {
+                out.broadcast(m);
+            }
+        }
+        self.due = due;
+    }
+
+    /// The result of an [`Effect::LoadParams`]: the loaded parameters are applied one by one
+    /// (each checked as a PARAM_SET would be) and the command acknowledged.
+    pub fn params_loaded(&mut self, pilot: &mut Pilot, loaded: Result<ParamStore, String>, ack: PendingAck) -> Outbox {
+        let mut out = Outbox::default();
+        let result = match loaded {
+            Ok(store) => {
+                let mut refused = 0;
+                for (p, v) in store.iter() {
+                    if v != pilot.params().get(p) && pilot.set_param(p, v).is_err() {
+                        refused += 1;
+                    }
+                }
+                if refused > 0 {
+                    refuse(&mut out, &format!("loading parameters: {refused} refused (armed?)"));
+                }
+                MavResult::MAV_RESULT_ACCEPTED
+            }
+            Err(e) => {
+                refuse(&mut out, &format!("loading parameters: {e}"));
+                MavResult::MAV_RESULT_FAILED
+            }
+        };
+        commands::ack(&mut out, ack.route, ack.command, result, ack.target);
+        out
+    }
+
+    /// The result of an [`Effect::SaveParams`].
+    pub fn params_saved(&mut self, saved: Result<(), String>, ack: PendingAck) -> Outbox {
+        let mut out = Outbox::default();
+        let result = match saved {
+            Ok(()) => MavResult::MAV_RESULT_ACCEPTED,
+            Err(e) => {
+                refuse(&mut out, &format!("saving parameters: {e}"));
+                MavResult::MAV_RESULT_FAILED
+            }
+        };
+        commands::ack(&mut out, ack.route, ack.command, result, ack.target);
+        out
+    }
+}
+
+/// A refusal's STATUSTEXT (the protocol's own error goes out beside it).
+pub fn refuse(out: &mut Outbox, why: &str) {
+    out.status(MavSeverity::MAV_SEVERITY_WARNING, why);
+}

@@ -1,0 +1,404 @@
+//! The I/O shell of the ground-station links: one thread with a tokio `current_thread`
+//! runtime. It owns every GCS socket, parses what arrives (`hil::datagram`), hands the frames
+//! to the lockstep thread through a bounded queue and wakes it, encodes and sends what the
+//! ground-station core put in its outboxes, and does the core's file work. It makes no
+//! protocol decision of its own.
+//!
+//! Links: the two UDP channels of PX4 SITL ([`udp`]) and a TCP server on 127.0.0.1:5760+10·N,
+//! the port ArduPilot SITL users point MAVProxy and QGroundControl at ([`tcp`]).
+//!
+//! Queues are bounded and never block the lockstep thread: a frame that finds its queue full
+//! is dropped and counted ([`IoCounters`]), as UDP itself would drop it.
+
+pub mod storage;
+pub mod tcp;
+pub mod udp;
+
+use super::ground::{Dest, Effect, Frame, Incoming, LinkId, Outgoing, Payload, PendingAck, Route};
+use crate::params::ParamStore;
+use hil::datagram::{encode_into, encode_unknown_command_ack, parse_datagram};
+use mavlink::MavHeader;
+use std::collections::HashMap;
+use std::net::SocketAddr;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
+use tokio::sync::mpsc;
+
+/// The ArduPilot SITL convention: instance N serves TCP on 5760 + 10·N.
+pub const TCP_BASE_PORT: u16 = 5760;
+/// Frames the lockstep thread has not taken yet, at most.
+pub const INBOX_CAPACITY: usize = 4096;
+/// Outgoing batches not yet sent, at most.
+pub const OUTBOX_CAPACITY: usize = 1024;
+/// Largest UDP datagram read.
+const RX_BUFFER: usize = 65_536;
+
+/// The TCP port of `instance`, or `None` past the last port.
+pub fn tcp_port(instance: u16) -> Option<u16> {
+    instance.checked_mul(10).and_then(|o| TCP_BASE_PORT.checked_add(o))
+}
+
+/// What the shell hands to the lockstep thread.
+#[derive(Debug)]
+pub enum Inbound {
+    Frame(Incoming),
+    ParamsSaved { result: Result<(), String>, ack: PendingAck },
+    ParamsLoaded { result: Result<ParamStore, String>, ack: PendingAck },
+}
+
+/// What the lockstep thread hands to the shell.
+#[derive(Debug)]
+pub enum ToIo {
+    Frames(Vec<Outgoing>),
+    Effect(Effect),
+}
+
+/// Counters of the links, readable from any thread.
+#[derive(Debug, Default)]
+pub struct IoCounters {
+    /// Frames handed to the lockstep thread.
+    pub received: AtomicU64,
+    /// Datagrams without a usable frame (dropped).
+    pub malformed: AtomicU64,
+    /// Frames sent (one per destination).
+    pub sent: AtomicU64,
+    /// Frames not sent: a full socket buffer or queue, an unreachable peer.
+    pub dropped: AtomicU64,
+}
+
+impl IoCounters {
+    fn add(counter: &AtomicU64, n: u64) {
+        counter.fetch_add(n, Ordering::Relaxed);
+    }
+
+    /// (received, malformed, sent, dropped) now.
+    pub fn snapshot(&self) -> (u64, u64, u64, u64) {
+        let r = |c: &AtomicU64| c.load(Ordering::Relaxed);
+        (r(&self.received), r(&self.malformed), r(&self.sent), r(&self.dropped))
+    }
+}
+
+/// Everything the shell needs from its caller.
+pub struct IoConfig {
+    pub instance: u16,
+    pub system_id: u8,
+    /// Wakes the lockstep thread when frames are waiting.
+    pub waker: Arc<hil::transport::Waker>,
+}
+
+/// The running shell, as the lockstep thread sees it.
+pub struct Io {
+    pub inbox: mpsc::Receiver<Inbound>,
+    outbox: mpsc::Sender<ToIo>,
+    pub counters: Arc<IoCounters>,
+    /// The bound endpoints, for the start-up line.
+    pub endpoints: Vec<String>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl Io {
+    /// Binds every link (so that a port in use is an error here) and starts the shell thread.
+    pub fn start(cfg: IoConfig) -> std::io::Result<Self> {
+        let mut udp = Vec::new();
+        let mut endpoints = Vec::new();
+        for (local, remote) in udp::px4_ports(cfg.instance) {
+            let socket = std::net::UdpSocket::bind(udp::localhost(local))?;
+            socket.set_nonblocking(true)?;
+            endpoints.push(format!("udp {} -> {}", socket.local_addr()?, udp::localhost(remote)));
+            udp.push((socket, udp::Peers::new(udp::localhost(remote))));
+        }
+        let port = tcp_port(cfg.instance)
+            .ok_or_else(|| std::io::Error::new(std::io::ErrorKind::InvalidInput, "instance too large for a TCP port"))?;
+        let listener = std::net::TcpListener::bind(udp::localhost(port))?;
+        listener.set_nonblocking(true)?;
+        endpoints.push(format!("tcp {} (server)", listener.local_addr()?));
+        let (inbox_tx, inbox) = mpsc::channel(INBOX_CAPACITY);
+        let (outbox, outbox_rx) = mpsc::channel(OUTBOX_CAPACITY);
+        let counters = Arc::new(IoCounters::default());
+        let shell = Shell {
+            inbox: inbox_tx,
+            waker: cfg.waker,
+            counters: Arc::clone(&counters),
+            header: MavHeader { system_id: u32::from(cfg.system_id), component_id: super::ground::COMPONENT_ID, sequence: 0 },
+            peers: Vec::new(),
+            conns: HashMap::new(),
+            tx: Vec::with_capacity(300),
+        };
+        let thread = std::thread::Builder::new()
+            .name("gcs-io".into())
+            .spawn(move || shell.run(udp, listener, outbox_rx))?;
+        Ok(Self { inbox, outbox, counters, endpoints, thread: Some(thread) })
+    }
+
+    /// Queues frames for sending (dropped and counted if the shell is that far behind).
+    pub fn send(&self, frames: Vec<Outgoing>) {
+        let n = frames.len() as u64;
+        if n > 0 && self.outbox.try_send(ToIo::Frames(frames)).is_err() {
+            IoCounters::add(&self.counters.dropped, n);
+        }
+    }
+
+    /// Queues file work. Refused only when the shell has stopped.
+    pub fn effect(&self, effect: Effect) -> Result<(), Effect> {
+        self.outbox.try_send(ToIo::Effect(effect)).map_err(|e| match e.into_inner() {
+            ToIo::Effect(e) => e,
+            ToIo::Frames(_) => unreachable!("an effect was sent"),
+        })
+    }
+
+    /// Sends what is queued, stops the shell and waits for it.
+    pub fn shutdown(mut self) {
+        let thread = self.thread.take();
+        drop(self);
+        if let Some(t) = thread {
+            if t.join().is_err() {
+                tracing::error!("autopilot: the GCS I/O thread panicked");
+            }
+        }
+    }
+}
+
+/// The largest datagram the frames of one destination are packed into: below any Ethernet
+/// MTU, so a packed datagram is never fragmented on a real network either.
+pub const MAX_DATAGRAM: usize = 1400;
+
+/// One destination of outgoing frames.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Target {
+    Udp(u8, SocketAddr),
+    Tcp(SocketAddr),
+}
+
+/// The frames of one batch, per destination, in order.
+#[derive(Default)]
+struct Packer {
+    /// (destination, packed frames, how many).
+    buffers: Vec<(Target, Vec<u8>, u64)>,
+}
+
+impl Packer {
+    /// Adds `frame` for `target`, handing a full buffer to `deliver` first.
+    fn push(&mut self, target: Target, frame: &[u8], deliver: &mut impl FnMut(Target, &[u8], u64)) {
+        let i = match self.buffers.iter().position(|(t, _, _)| *t == target) {
+            Some(i) => i,
+            None => {
+                self.buffers.push((target, Vec::with_capacity(MAX_DATAGRAM), 0));
+                self.buffers.len() - 1
+            }
+        };
+        let (_, buf, n) = &mut self.buffers[i];
+        if !buf.is_empty() && buf.len() + frame.len() > MAX_DATAGRAM {
+            deliver(target, buf, *n);
+            buf.clear();
+            *n = 0;
+        }
+        buf.extend_from_slice(frame);
+        *n += 1;
+    }
+
+    /// Hands every non-empty buffer to `deliver`.
+    fn finish(&mut self, deliver: &mut impl FnMut(Target, &[u8], u64)) {
+        for (target, buf, n) in &self.buffers {
+            if !buf.is_empty() {
+                deliver(*target, buf, *n);
+            }
+        }
+        self.buffers.clear();
+    }
+}
+
+/// The shell's state on its own thread.
+struct Shell {
+    inbox: mpsc::Sender<Inbound>,
+    waker: Arc<hil::transport::Waker>,
+    counters: Arc<IoCounters>,
+    header: MavHeader,
+    peers: Vec<udp::Peers>,
+    /// Open TCP connections by remote address: the queue of their writer task.
+    conns: HashMap<SocketAddr, mpsc::Sender<Arc<[u8]>>>,
+    tx: Vec<u8>,
+}
+
+impl Shell {
+    fn run(
+        mut self,
+        udp: Vec<(std::net::UdpSocket, udp::Peers)>,
+        listener: std::net::TcpListener,
+        mut outbox: mpsc::Receiver<ToIo>,
+    ) {
+        let rt = match tokio::runtime::Builder::new_current_thread().enable_io().build() {
+            Ok(rt) => rt,
+            Err(e) => return tracing::error!("autopilot: cannot start the GCS I/O runtime: {e}"),
+        };
+        rt.block_on(async move {
+            let mut sockets = Vec::new();
+            for (s, peers) in udp {
+                match tokio::net::UdpSocket::from_std(s) {
+                    Ok(s) => sockets.push(s),
+                    Err(e) => return tracing::error!("autopilot: GCS UDP link: {e}"),
+                }
+                self.peers.push(peers);
+            }
+            let listener = match tokio::net::TcpListener::from_std(listener) {
+                Ok(l) => l,
+                Err(e) => return tracing::error!("autopilot: GCS TCP link: {e}"),
+            };
+            let (closed_tx, mut closed) = mpsc::channel::<SocketAddr>(16);
+            let (mut buf0, mut buf1) = (vec![0u8; RX_BUFFER], vec![0u8; RX_BUFFER]);
+            let [gcs, api] = &sockets[..] else { unreachable!("two PX4 links are bound") };
+            loop {
+                tokio::select! {
+                    r = gcs.recv_from(&mut buf0) => if let Ok((n, from)) = r { self.datagram(0, &buf0[..n], from) },
+                    r = api.recv_from(&mut buf1) => if let Ok((n, from)) = r { self.datagram(1, &buf1[..n], from) },
+                    r = listener.accept() => if let Ok((stream, peer)) = r { self.accept(stream, peer, closed_tx.clone()) },
+                    Some(peer) = closed.recv() => { self.conns.remove(&peer); }
+                    msg = outbox.recv() => match msg {
+                        Some(ToIo::Frames(frames)) => self.send(&sockets, frames),
+                        Some(ToIo::Effect(e)) => self.effect(e),
+                        None => break,
+                    },
+                }
+            }
+        });
+    }
+
+    /// Hands a frame to the lockstep thread.
+    fn deliver(&self, inbound: Inbound) {
+        if self.inbox.try_send(inbound).is_err() {
+            IoCounters::add(&self.counters.dropped, 1);
+        } else {
+            IoCounters::add(&self.counters.received, 1);
+        }
+    }
+
+    fn wake(&self) {
+        if self.waker.wake().is_err() {
+            tracing::error!("autopilot: cannot wake the lockstep thread");
+        }
+    }
+
+    /// One datagram from UDP channel `channel`.
+    fn datagram(&mut self, channel: u8, bytes: &[u8], from: SocketAddr) {
+        let route = Route { link: LinkId::Udp(channel), peer: from };
+        let d = parse_datagram(bytes);
+        if d.is_malformed() {
+            IoCounters::add(&self.counters.malformed, 1);
+            return;
+        }
+        self.peers[usize::from(channel)].heard(from);
+        for (header, m) in d.frames {
+            self.deliver(Inbound::Frame(Incoming::message(route, header, m)));
+        }
+        for u in d.unknown_commands {
+            self.deliver(Inbound::Frame(Incoming { route, header: u.header, payload: Payload::UnknownCommand(u) }));
+        }
+        self.wake();
+    }
+
+    fn accept(&mut self, stream: tokio::net::TcpStream, peer: SocketAddr, closed: mpsc::Sender<SocketAddr>) {
+        let (tx, rx) = mpsc::channel(tcp::WRITE_QUEUE);
+        self.conns.insert(peer, tx);
+        let link = tcp::Connection {
+            peer,
+            inbox: self.inbox.clone(),
+            waker: Arc::clone(&self.waker),
+            counters: Arc::clone(&self.counters),
+        };
+        tokio::spawn(async move {
+            link.serve(stream, rx).await;
+            // The main loop may already be gone at shutdown: nothing left to tell then.
+            if closed.send(peer).await.is_err() {
+                tracing::debug!("autopilot: TCP link {peer} closed after shutdown");
+            }
+        });
+    }
+
+    /// Encodes each frame once and sends it to its destinations, packing the frames of one
+    /// destination into as few datagrams as fit ([`MAX_DATAGRAM`]): every MAVLink reader
+    /// parses several frames per datagram, and each datagram saved is a system call and a
+    /// trip through the network stack (the telemetry of a 100x lockstep is thousands of
+    /// messages per second).
+    fn send(&mut self, sockets: &[tokio::net::UdpSocket], frames: Vec<Outgoing>) {
+        let mut packer = Packer::default();
+        let mut deliver = |target: Target, bytes: &[u8], n: u64| {
+            let sent = match target {
+                Target::Udp(ch, to) => sockets.get(usize::from(ch)).is_some_and(|s| s.try_send_to(bytes, to).is_ok()),
+                Target::Tcp(peer) => self.conns.get(&peer).is_some_and(|c| c.try_send(bytes.into()).is_ok()),
+            };
+            IoCounters::add(if sent { &self.counters.sent } else { &self.counters.dropped }, n);
+        };
+        let mut targets = Vec::new();
+        for out in frames {
+            let header = self.header;
+            self.header.sequence = self.header.sequence.wrapping_add(1);
+            match &out.frame {
+                Frame::Message(m) => encode_into(&mut self.tx, header, m),
+                Frame::UnknownCommandAck { command, result, target } => {
+                    self.tx = encode_unknown_command_ack(header, *command, *result, *target);
+                }
+            }
+            targets.clear();
+            match out.dest {
+                Dest::All => {
+                    for (ch, peers) in self.peers.iter().enumerate() {
+                        targets.extend(peers.targets().map(|to| Target::Udp(ch as u8, to)));
+                    }
+                    targets.extend(self.conns.keys().map(|&peer| Target::Tcp(peer)));
+                }
+                Dest::Reply(Route { link: LinkId::Udp(ch), peer }) => targets.push(Target::Udp(ch, peer)),
+                Dest::Reply(Route { link: LinkId::Tcp, peer }) => targets.push(Target::Tcp(peer)),
+            }
+            for &t in &targets {
+                packer.push(t, &self.tx, &mut deliver);
+            }
+        }
+        packer.finish(&mut deliver);
+    }
+
+    /// File work on tokio's blocking pool; the result goes back to the lockstep thread.
+    fn effect(&self, effect: Effect) {
+        let inbox = self.inbox.clone();
+        let waker = Arc::clone(&self.waker);
+        tokio::task::spawn_blocking(move || {
+            let inbound = match effect {
+                Effect::SaveParams { params, path, ack } => Inbound::ParamsSaved { result: storage::save(&params, &path), ack },
+                Effect::LoadParams { params, path, ack } => {
+                    Inbound::ParamsLoaded { result: storage::load(*params, &path), ack }
+                }
+            };
+            // The queue only refuses when the lockstep thread has gone: the ack has no one to go to.
+            if inbox.blocking_send(inbound).is_ok() && waker.wake().is_err() {
+                tracing::error!("autopilot: cannot wake the lockstep thread");
+            }
+        });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn frames_are_packed_per_destination_in_order_and_below_the_limit() {
+        let a = Target::Udp(0, udp::localhost(1));
+        let b = Target::Tcp(udp::localhost(2));
+        let mut sent: Vec<(Target, Vec<u8>, u64)> = Vec::new();
+        let mut deliver = |t: Target, bytes: &[u8], n: u64| sent.push((t, bytes.to_vec(), n));
+        let mut p = Packer::default();
+        for k in 0..100u8 {
+            p.push(a, &[k; 60], &mut deliver);
+            if k % 10 == 0 {
+                p.push(b, &[k; 10], &mut deliver);
+            }
+        }
+        p.finish(&mut deliver);
+        let to_a: Vec<_> = sent.iter().filter(|(t, _, _)| *t == a).collect();
+        assert!(to_a.iter().all(|(_, bytes, _)| bytes.len() <= MAX_DATAGRAM));
+        assert_eq!(to_a.iter().map(|(_, _, n)| n).sum::<u64>(), 100);
+        assert_eq!(to_a.len(), 100usize.div_ceil(MAX_DATAGRAM / 60));
+        let order: Vec<u8> = to_a.iter().flat_map(|(_, bytes, _)| bytes.chunks(60).map(|c| c[0])).collect();
+        assert_eq!(order, (0..100).collect::<Vec<u8>>());
+        let to_b: Vec<_> = sent.iter().filter(|(t, _, _)| *t == b).collect();
+        assert_eq!((to_b.len(), to_b[0].2), (1, 10));
+    }
+}
