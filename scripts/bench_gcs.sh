@@ -1,12 +1,12 @@
 #!/usr/bin/env bash
-# Ground-station costs against the running SITL (--speed 1): full parameter download time,
-# COMMAND_LONG -> COMMAND_ACK round trips (p50/p99), and the autopilot's CPU with default
-# telemetry streaming versus with every stream switched off.
+# Ground-station costs against the running SITL (--speed 1, no other flag): full parameter
+# download time, COMMAND_LONG -> COMMAND_ACK round trips (p50/p99), and the autopilot's CPU
+# with default telemetry streaming.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release --workspace --bins -q
 B=target/release
-$B/autopilot sim --instance 9 --speed 1 --pin 0 --takeoff 3 --max-time 120 >/dev/null 2>&1 &
+$B/autopilot sim --instance 9 --speed 1 --takeoff 3 --max-time 120 >/dev/null 2>&1 &
 sim=$!
 trap 'kill -TERM $sim 2>/dev/null || true' EXIT
 sleep 2

@@ -1,34 +1,59 @@
 #!/usr/bin/env bash
-# SITL speed and cost: the loopback UDP floor and the lockstep speed factor measured in the same
-# run, at 1 kHz (default gains, rotor plant) and 10 kHz (paper gains, ideal-wrench plant), and
-# CPU / resident memory of both processes at --speed 1.
+# SITL speed and cost, all in one run so that the ratios hold on a noisy machine:
+#  1. the loopback UDP round-trip floor of a lockstep (`autopilot bench udp-floor`: two
+#     threads, a step's datagram sizes, the SITL's own idle strategy, no work), unpinned and
+#     with both threads on core 0;
+#  2. the lockstep speed factor at 1 kHz (default gains, rotor plant, take-off to 5 m, 120 s),
+#     `--speed max` with no other flag and with `--pin 0`: RUNS runs each, median;
+#  3. the same at 10 kHz with the paper's gains on the ideal-wrench plant;
+#  4. CPU and resident memory of both processes at `--speed 1` (nothing spins there).
+# Usage: scripts/bench_sitl.sh [RUNS]   (default 5)
 set -euo pipefail
 cd "$(dirname "$0")/.."
+RUNS=${1:-5}
 cargo build --release --workspace --bins -q
 B=target/release
 out=$(mktemp -d)
+trap 'rm -rf "$out"' EXIT
 
-echo "== loopback UDP floor, two threads on core 0"
-$B/autopilot bench udp-floor --pin 0 | tee "$out/floor"
-floor=$(sed -n 's/.*: \([0-9]*\) round trips.*/\1/p' "$out/floor")
+median() { sort -g | awk '{v[NR]=$1} END {print (NR % 2) ? v[(NR+1)/2] : (v[NR/2] + v[NR/2+1]) / 2}'; }
 
-run() { # label, extra args...
+floor() { # label, extra args...
   local label=$1; shift
-  $B/autopilot sim --instance 9 --speed max --pin 0 "$@" >"$out/$label" 2>/dev/null
-  local f; f=$(sed -n 's/.*speed factor \([0-9.]*\).*/\1/p' "$out/$label")
-  echo "$label: speed factor ${f}x real time"
-  echo "$f"
+  for _ in $(seq "$RUNS"); do
+    $B/autopilot bench udp-floor --n 100000 "$@" | sed -n 's/.*: \([0-9]*\) round trips.*/\1/p'
+  done | median
 }
 
-echo "== 1 kHz lockstep, --speed max, both processes on core 0 (take off to 5 m, 60 s)"
-f1=$(run 1khz --takeoff 5 --max-time 60 | tee /dev/stderr | tail -1)
-echo "== 10 kHz lockstep (paper gains eq 45, wrench), --speed max, core 0 (20 s)"
-f10=$(run 10khz --takeoff 5 --max-time 20 --params params/paper_eq45_ecaa_scenario1.params --scenario sitl/scenarios/ideal_hover.toml | tee /dev/stderr | tail -1)
-python3 - "$floor" "$f1" "$f10" <<'PY'
+speed() { # extra args...
+  for _ in $(seq "$RUNS"); do
+    $B/autopilot sim --instance 9 --speed max "$@" 2>/dev/null | sed -n 's/.*speed factor \([0-9.]*\).*/\1/p'
+  done | median
+}
+
+echo "== loopback UDP floor of a lockstep (median of $RUNS)"
+f_spin=$(floor spin)
+f_pin=$(floor pinned --pin 0)
+echo "unpinned (spin, then block): $f_spin round trips/s"
+echo "both threads on core 0 (block): $f_pin round trips/s"
+
+echo "== 1 kHz lockstep, --speed max, take-off to 5 m, 120 s of simulated time (median of $RUNS)"
+s_default=$(speed --takeoff 5 --max-time 120)
+s_pin=$(speed --pin 0 --takeoff 5 --max-time 120)
+echo "no flag:  ${s_default}x real time"
+echo "--pin 0:  ${s_pin}x real time"
+
+echo "== 10 kHz lockstep (paper gains eq 45, ideal wrench), --speed max, 20 s (median of $RUNS)"
+s10=$(speed --takeoff 5 --max-time 20 --params params/paper_eq45_ecaa_scenario1.params \
+  --scenario sitl/scenarios/ideal_hover.toml)
+echo "no flag:  ${s10}x real time"
+
+python3 - "$f_spin" "$f_pin" "$s_default" "$s_pin" "$s10" <<'PY'
 import sys
-floor, f1, f10 = float(sys.argv[1]), float(sys.argv[2]), float(sys.argv[3])
-print(f"1 kHz: {f1*1000:.0f} steps/s = {100*f1*1000/floor:.1f} % of the UDP floor ({floor:.0f} round trips/s)")
-print(f"10 kHz: {f10*10000:.0f} steps/s = {100*f10*10000/floor:.1f} % of the UDP floor")
+f_spin, f_pin, s_default, s_pin, s10 = map(float, sys.argv[1:])
+print(f"1 kHz, no flag: {s_default*1000:.0f} steps/s = {100*s_default*1000/f_spin:.0f} % of the unpinned floor")
+print(f"1 kHz, --pin 0: {s_pin*1000:.0f} steps/s = {100*s_pin*1000/f_pin:.0f} % of the pinned floor")
+print(f"10 kHz, no flag: {s10*10000:.0f} steps/s = {100*s10*10000/f_spin:.0f} % of the unpinned floor")
 PY
 
 echo "== --speed 1: CPU and resident memory per process (10 s window after 5 s of flight)"

@@ -3,7 +3,7 @@
 //! command round trips against a running autopilot.
 
 use hil::datagram::{encode, parse_datagram};
-use mavlink::dialects::common::*;
+use mavlink::dialects::common::{MavCmd, MavMessage, COMMAND_LONG_DATA, PARAM_REQUEST_LIST_DATA};
 use mavlink::MavHeader;
 use std::net::UdpSocket;
 use std::time::{Duration, Instant};
@@ -15,36 +15,59 @@ pub fn percentiles(mut v: Vec<f64>) -> (f64, f64, f64) {
     (at(0.5), at(0.99), v.iter().sum::<f64>() / v.len() as f64)
 }
 
-/// Raw UDP ping-pong between two threads of this process (pin the process to one core to
-/// match a pinned SITL): round trips per second and p50/p99 RTT in µs.
+/// Bytes of one lockstep step from the plant (HIL_STATE_QUATERNION, ODOMETRY, HIL_SENSOR
+/// frames) and of the autopilot's answer (HIL_ACTUATOR_CONTROLS).
+pub const STEP_BYTES: usize = 395;
+pub const ANSWER_BYTES: usize = 91;
+
+/// The loopback UDP round-trip floor of a lockstep: two threads of this process ping-pong
+/// datagrams of a step's sizes through [`hil::transport::LockstepSocket`] with the same idle
+/// strategy as the SITL (the "plant" thread spins for up to 2 ms like a `--speed max` plant,
+/// the "autopilot" adaptively), and no work in between. Pinned to one core (`--pin`), neither
+/// spins and both block, as the SITL then does. Returns round trips per second and the p50 /
+/// p99 round-trip time in µs.
 pub fn udp_floor(n: usize) -> std::io::Result<(f64, f64, f64)> {
-    let a = UdpSocket::bind("127.0.0.1:0")?;
-    let b = UdpSocket::bind("127.0.0.1:0")?;
-    let (aa, ba) = (a.local_addr()?, b.local_addr()?);
-    let echo = std::thread::spawn(move || {
-        let mut buf = [0u8; 512];
-        for _ in 0..n + 100 {
-            if let Ok((k, _)) = b.recv_from(&mut buf) {
-                let _ = b.send_to(&buf[..k], aa);
+    use hil::transport::{LockstepSocket, Received, Spin};
+    let localhost = std::net::SocketAddr::from(([127, 0, 0, 1], 0));
+    let mut plant = LockstepSocket::bind(localhost, true)?;
+    let mut autopilot = LockstepSocket::bind(localhost, true)?;
+    let (plant_addr, autopilot_addr) = (plant.local_addr()?, autopilot.local_addr()?);
+    autopilot.connect(plant_addr)?;
+    let warmup = 1000;
+    let echo = std::thread::spawn(move || -> std::io::Result<()> {
+        let mut buf = [0u8; 2048];
+        let answer = [0x55u8; ANSWER_BYTES];
+        for _ in 0..n + warmup {
+            if let Received::Datagram(..) =
+                autopilot.recv(&mut buf, Duration::from_secs(5), Spin::Adaptive { peer_fast: true }, || false)?
+            {
+                autopilot.send(&answer)?;
             }
         }
+        Ok(())
     });
-    let payload = [0x55u8; 64];
-    let mut buf = [0u8; 512];
+    let step = [0x55u8; STEP_BYTES];
+    let mut buf = [0u8; 2048];
     let mut rtts = Vec::with_capacity(n);
-    let start = Instant::now();
-    for i in 0..n + 100 {
+    let mut start = Instant::now();
+    for i in 0..n + warmup {
+        if i == warmup {
+            start = Instant::now();
+        }
         let t = Instant::now();
-        a.send_to(&payload, ba)?;
-        a.recv_from(&mut buf)?;
-        if i >= 100 {
+        plant.send_to(&step, autopilot_addr)?;
+        while !matches!(
+            plant.recv(&mut buf, Duration::from_secs(5), Spin::Fixed(Duration::from_millis(2)), || false)?,
+            Received::Datagram(..)
+        ) {}
+        if i >= warmup {
             rtts.push(t.elapsed().as_secs_f64() * 1e6);
         }
     }
     let total = start.elapsed().as_secs_f64();
-    echo.join().ok();
+    echo.join().map_err(|_| std::io::Error::other("the echo thread panicked"))??;
     let (p50, p99, _) = percentiles(rtts);
-    Ok(((n + 100) as f64 / total, p50, p99))
+    Ok((n as f64 / total, p50, p99))
 }
 
 /// A minimal GCS: full parameter download time and COMMAND_LONG → COMMAND_ACK round trips.

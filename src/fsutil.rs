@@ -20,6 +20,9 @@ pub fn write_atomically(
         std::fs::rename(&tmp, path)
     })();
     if result.is_err() {
+        // Best effort: the temporary file may never have been created, and the error that
+        // matters is the one returned.
+        #[allow(clippy::let_underscore_must_use)]
         let _ = std::fs::remove_file(&tmp);
     }
     result

@@ -179,3 +179,46 @@ impl Drop for PlantGuard {
         stop_plant(&mut self.0);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::{Duration, SystemTime};
+
+    fn touch(path: &Path, at: SystemTime) {
+        std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+        let f = std::fs::File::create(path).unwrap();
+        f.set_modified(at).unwrap();
+    }
+
+    #[test]
+    fn the_plant_is_stale_when_missing_or_older_than_a_source_of_its_crates() {
+        let ws = std::env::temp_dir().join(format!("launcher-test-{}", std::process::id()));
+        if ws.exists() {
+            std::fs::remove_dir_all(&ws).unwrap();
+        }
+        let t0 = SystemTime::now() - Duration::from_secs(3600);
+        let bin = ws.join("target/release/sitl");
+        for f in ["Cargo.toml", "Cargo.lock", "sitl/Cargo.toml", "sitl/src/main.rs", "sitl/hil/src/lib.rs"] {
+            touch(&ws.join(f), t0);
+        }
+        assert!(stale_reason(&bin, &ws).unwrap().contains("does not exist"));
+        touch(&bin, t0 + Duration::from_secs(10));
+        assert_eq!(stale_reason(&bin, &ws), None);
+        // A test or a scenario file is no source of the binary; a source of `hil` is.
+        touch(&ws.join("sitl/tests/cli.rs"), t0 + Duration::from_secs(20));
+        touch(&ws.join("sitl/scenarios/x.toml"), t0 + Duration::from_secs(20));
+        assert_eq!(stale_reason(&bin, &ws), None);
+        touch(&ws.join("sitl/hil/src/lib.rs"), t0 + Duration::from_secs(20));
+        assert!(stale_reason(&bin, &ws).unwrap().contains("sitl/hil/src/lib.rs"));
+        std::fs::remove_dir_all(&ws).unwrap();
+    }
+
+    #[test]
+    fn without_building_a_missing_plant_is_a_clear_error() {
+        let e = ensure_plant_built(Path::new("/nonexistent/sitl"), Build::Never).unwrap_err().to_string();
+        assert!(e.contains("/nonexistent/sitl") && e.contains("cargo build --release"), "{e}");
+        // Outside the workspace's target directory nothing is ever built either.
+        assert!(ensure_plant_built(Path::new("/nonexistent/sitl"), Build::IfStale).is_err());
+    }
+}

@@ -9,9 +9,9 @@ use autopilot::link::personality::Personality;
 use autopilot::params::{self, Param, ParamStore};
 use autopilot::{launcher, runtime};
 use clap::{Parser, Subcommand};
+use hil::geo::Home;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
-use hil::geo::Home;
 use std::sync::Arc;
 
 #[derive(Parser)]

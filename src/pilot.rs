@@ -160,7 +160,12 @@ impl Pilot {
         let config = control_config(&next);
         self.params = next;
         self.mixer = mixer_of(&self.params);
+        // A speed set by DO_CHANGE_SPEED stays until MPC_XY_CRUISE itself is set.
+        let cruise = self.flight.limits.cruise_speed;
         self.flight.limits = limits_of(&self.params);
+        if param != Param::MPC_XY_CRUISE {
+            self.flight.limits.cruise_speed = cruise;
+        }
         self.loops = loops_of(&self.params);
         let new_cascade = Cascade::new(config);
         if let (Some(state), Some(m), Some(o)) = (self.control.as_mut(), self.last_measurement, self.last_output) {

@@ -226,10 +226,8 @@ pub fn run(opts: RunOptions, stop: Arc<AtomicBool>, mut plant_gone: impl FnMut()
                 }
             }
             SimEvent::Reset { time_usec } => {
-                let log = format!(
-                    "simulator restarted (time {time_usec} us < {} us); resuming the flight",
-                    v.sim_time_usec
-                );
+                let log =
+                    format!("simulator restarted (time {time_usec} us < {} us); resuming the flight", v.sim_time_usec);
                 v.event(MavSeverity::MAV_SEVERITY_WARNING, "Simulator restarted, resuming", &log);
                 v.pilot.simulator_reset();
                 v.estimator.reset();

@@ -62,7 +62,9 @@ fn the_same_configuration_gives_bit_identical_output() {
 
 #[test]
 fn a_diverging_run_stops_and_names_time_controller_and_state() {
-    // ECAA with the scenario-2 gains diverges when sampled at Ts = 1e-4 (control.md 8.2).
+    // ECAA with the scenario-2 gains diverges when sampled at Ts = 1e-4 s. Forward Euler on
+    // ECAA's lightly damped (ν̃, ŵ3) adaptation mode, ω = |s|√(Γ3 w3), is stable only for a small
+    // Ts: with the scenario-1 gains it already diverges at Ts = 2e-4 s.
     let spec = paper_run(2, 0, Variant::Ecaa, Mode::Sampled { ts: 1e-4, substeps: 10 });
     let r = simulate(&spec);
     let d = r.divergence.expect("this configuration diverges");

@@ -74,6 +74,8 @@ fn fly(dir: &std::path::Path, name: &str, garbage: bool) -> (Vec<u8>, String, St
             let mut rng = Lcg(42);
             std::thread::sleep(Duration::from_millis(300));
             for i in 0..10_000 {
+                // A refused send (no one listening yet) is garbage not delivered: fine.
+                #[allow(clippy::let_underscore_must_use)]
                 let _ = s.send_to(&junk(&mut rng, i), targets[i % 4]);
                 if i % 50 == 0 {
                     std::thread::sleep(Duration::from_millis(5));

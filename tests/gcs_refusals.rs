@@ -3,8 +3,8 @@
 
 mod common;
 
-use hil::datagram::{encode, parse_datagram};
 use common::*;
+use hil::datagram::{encode, parse_datagram};
 use mavlink::dialects::common::*;
 use mavlink::MavHeader;
 use std::net::{SocketAddr, UdpSocket};
@@ -144,13 +144,30 @@ fn bad_parameters_commands_and_set_points_are_refused() {
     impl Drop for Stop {
         fn drop(&mut self) {
             terminate(&self.0);
+            // Reaping only: the test's verdict is already made.
+            #[allow(clippy::let_underscore_must_use)]
             let _ = self.0.wait();
         }
     }
     let _stop = Stop(sim);
     let mut g = Gcs::connect(14548);
-    let has = |texts: &[String], s: &str| texts.iter().any(|t| t.contains(s));
+    parameter_refusals(&mut g);
+    ground_command_refusals(&mut g);
+    take_off_then_in_flight_refusals(&mut g);
+    set_point_refusals(&mut g);
 
+    // Saving the parameters writes the file (atomically).
+    assert_eq!(g.command(MAV_CMD_PREFLIGHT_STORAGE, [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]), MAV_RESULT_ACCEPTED);
+    let saved = std::fs::read_to_string(dir.join("saved.params")).unwrap();
+    assert!(saved.contains("RATE_CTRL\t2\t6"), "saved file holds the set value");
+}
+
+fn has(texts: &[String], s: &str) -> bool {
+    texts.iter().any(|t| t.contains(s))
+}
+
+/// PARAM_SET refusals echo the old value with a STATUSTEXT; a REAL32 set of an INT32 is a cast.
+fn parameter_refusals(g: &mut Gcs) {
     // Parameters: PARAM_VALUE with the old value and a STATUSTEXT saying why.
     let (old, _) = g.param_set("AC_K1_P", 25.0, MAV_PARAM_TYPE_REAL32);
     assert_eq!(old, 25.0);
@@ -174,7 +191,10 @@ fn bad_parameters_commands_and_set_points_are_refused() {
     // A REAL32 set into an INT32 parameter is a C cast (pymavlink), and is echoed exactly.
     let (v, _) = g.param_set("RATE_CTRL", 2.0, MAV_PARAM_TYPE_REAL32);
     assert_eq!(v.to_bits(), 2);
+}
 
+/// Commands that do not fit a disarmed vehicle, and unknown ones.
+fn ground_command_refusals(g: &mut Gcs) {
     // Commands that do not fit the state: DENIED; unknown ones: UNSUPPORTED.
     assert_eq!(g.command(MAV_CMD_NAV_TAKEOFF, [f32::NAN; 7]), MAV_RESULT_DENIED);
     assert_eq!(g.command(MAV_CMD_NAV_LAND, [f32::NAN; 7]), MAV_RESULT_DENIED);
@@ -192,7 +212,10 @@ fn bad_parameters_commands_and_set_points_are_refused() {
         _ => None,
     });
     assert!(caps.expect("AUTOPILOT_VERSION").contains(MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_INT));
+}
 
+/// Arm and take off to 3 m, then what is refused in the air.
+fn take_off_then_in_flight_refusals(g: &mut Gcs) {
     // Arm (twice: retries are idempotent), take off, then the in-flight refusals.
     assert_eq!(g.command(MAV_CMD_COMPONENT_ARM_DISARM, [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]), MAV_RESULT_ACCEPTED);
     assert_eq!(g.command(MAV_CMD_COMPONENT_ARM_DISARM, [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]), MAV_RESULT_ACCEPTED);
@@ -221,6 +244,10 @@ fn bad_parameters_commands_and_set_points_are_refused() {
         MAV_RESULT_DENIED,
         "already flying"
     );
+}
+
+/// Bad set points: a STATUSTEXT each, and the vehicle keeps holding.
+fn set_point_refusals(g: &mut Gcs) {
     // Bad set points: a STATUSTEXT, and the vehicle keeps holding.
     g.send(MavMessage::SET_POSITION_TARGET_LOCAL_NED(SET_POSITION_TARGET_LOCAL_NED_DATA {
         x: f32::NAN,
@@ -254,8 +281,4 @@ fn bad_parameters_commands_and_set_points_are_refused() {
     assert!(has(&t, "neither position nor velocity"), "{t:?}");
     let alt = g.relative_alt();
     assert!((alt - 3.0).abs() < 0.3, "still holding at 3 m: {alt}");
-    // Saving the parameters writes the file (atomically).
-    assert_eq!(g.command(MAV_CMD_PREFLIGHT_STORAGE, [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]), MAV_RESULT_ACCEPTED);
-    let saved = std::fs::read_to_string(dir.join("saved.params")).unwrap();
-    assert!(saved.contains("RATE_CTRL\t2\t6"), "saved file holds the set value");
 }

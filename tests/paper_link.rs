@@ -10,7 +10,7 @@ mod common;
 use autopilot::experiment::closed_loop::initial_state;
 use autopilot::experiment::metrics::FitnessAccumulator;
 use autopilot::experiment::{paper_run, simulate, Mode, Variant};
-use common::*;
+use common::{read_csv, repo, run_sim_in, scratch};
 use std::time::Duration;
 
 fn scenario_toml(x0: &plant::PlantState) -> String {

@@ -8,7 +8,9 @@
 //! Sends a HEARTBEAT, then answers every HIL_SENSOR with hover motor commands (0.5) and prints
 //! the steps per wall second and the real-time factor at the observed step period.
 
-use mavlink::dialects::common::*;
+use mavlink::dialects::common::{
+    HilActuatorControlsFlags, MavMessage, MavModeFlag, HEARTBEAT_DATA, HIL_ACTUATOR_CONTROLS_DATA,
+};
 use mavlink::{MavHeader, MavlinkReader};
 use std::net::UdpSocket;
 use std::time::{Duration, Instant};

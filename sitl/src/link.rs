@@ -8,15 +8,21 @@
 //!    whenever a HEARTBEAT arrives from another address (an autopilot restart). Frames from
 //!    other addresses are counted as `other` and ignored.
 //! 2. Step k (`time_usec` = k·dt_us): the server sends HIL_GPS (when due), HIL_STATE_QUATERNION,
-//!    ODOMETRY and finally HIL_SENSOR (id 0, PX4's lockstep trigger), one datagram each,
-//!    MAVLink 2, system 1 / component [`COMPONENT_ID`].
+//!    ODOMETRY and finally HIL_SENSOR (id 0, PX4's lockstep trigger), all in one datagram (or
+//!    one datagram each with `--split-datagrams`), MAVLink 2, system 1 / component
+//!    [`hil::ports::SIM_COMPONENT_ID`].
 //! 3. It waits for HIL_ACTUATOR_CONTROLS with `time_usec` equal to step k's. Controls for other
 //!    times are `stale`, other messages `other`, datagrams without a valid frame `garbage`;
 //!    every datagram is parsed on its own (MAVLink 1 or 2), so nothing can stall the next one.
 //! 4. On the answer it integrates [t_k, t_{k+1}) with the decoded input held
-//!    ([`crate::controls`]), logs the truth, and sends step k+1 when the pacer allows.
+//!    ([`hil::Actuation`], [`plant_input`]), logs the truth, and sends step k+1 when the pacer
+//!    allows.
 //! 5. Without an answer within `timeout` it resends step k's datagrams byte for byte (they
 //!    are cached) and counts a `resend`. Time never advances without an answer.
+//!
+//! Waiting for the answer: at `--speed max` the server polls its socket for up to
+//! [`MAX_SPEED_SPIN`] before it blocks, so that the autopilot's own short spins find it awake
+//! and neither end pays for a wake-up (`hil::transport`); a paced plant only blocks.
 
 use crate::pacing::{Pacer, Speed};
 use crate::sim::Simulation;
@@ -42,7 +48,7 @@ pub const SYSTEM_ID: u32 = 1;
 pub const POLL: Duration = Duration::from_millis(100);
 /// How long a `--speed max` plant polls for the answer before blocking: long against the
 /// autopilot's few µs of work, short enough that a stalled autopilot costs no CPU.
-const MAX_SPEED_SPIN: Duration = Duration::from_millis(2);
+pub const MAX_SPEED_SPIN: Duration = Duration::from_millis(2);
 const _: () = assert!(MAX_SPEED_SPIN.as_nanos() > SPIN_BUDGET.as_nanos());
 /// Largest datagram read (bigger ones are truncated and counted as garbage unless a frame fits).
 const RX_BUFFER: usize = 65_536;
@@ -383,7 +389,10 @@ mod tests {
     #[test]
     fn disarmed_answers_stop_the_rotors_and_wrenches_pass_through() {
         assert_eq!(plant_input(Actuation::Off), ActuatorInput::Motors(Vector4::zeros()));
-        assert_eq!(plant_input(Actuation::Motors([0.1, 0.2, 0.3, 0.4])), ActuatorInput::Motors(Vector4::new(0.1, 0.2, 0.3, 0.4)));
+        assert_eq!(
+            plant_input(Actuation::Motors([0.1, 0.2, 0.3, 0.4])),
+            ActuatorInput::Motors(Vector4::new(0.1, 0.2, 0.3, 0.4))
+        );
         let torque = nalgebra::Vector3::new(0.1, -0.2, 0.3);
         assert_eq!(
             plant_input(Actuation::Wrench { thrust: 20.0, torque }),

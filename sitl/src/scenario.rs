@@ -53,9 +53,10 @@ fn section<T: DeserializeOwned + Default>(
 ) -> Result<T, ScenarioError> {
     match table.remove(key) {
         None => Ok(T::default()),
-        Some(v) => v
-            .try_into()
-            .map_err(|e: toml::de::Error| ScenarioError::Parse { path: origin.into(), message: format!("[{key}]: {e}") }),
+        Some(v) => v.try_into().map_err(|e: toml::de::Error| ScenarioError::Parse {
+            path: origin.into(),
+            message: format!("[{key}]: {e}"),
+        }),
     }
 }
 

@@ -251,9 +251,9 @@ fn cm(v: f64) -> i16 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use plant::PlantState;
     use approx::assert_relative_eq;
     use nalgebra::{Rotation3, UnitQuaternion};
+    use plant::PlantState;
 
     fn quiet() -> SensorConfig {
         SensorConfig { noise: false, ..Default::default() }

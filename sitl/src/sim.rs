@@ -9,9 +9,9 @@ use crate::faults::{effects_at, Fault, FaultEffects};
 use crate::ned_truth::NedTruth;
 use crate::scenario::Scenario;
 use crate::sensors::SensorSuite;
-use plant::{ActuatorInput, Plant, PlantState};
 use mavlink::dialects::common::{HIL_GPS_DATA, HIL_SENSOR_DATA, HIL_STATE_QUATERNION_DATA, ODOMETRY_DATA};
 use nalgebra::{Vector3, Vector4};
+use plant::{ActuatorInput, Plant, PlantState};
 
 /// A lockstep rate that does not give an integer number of microseconds per step.
 #[derive(Debug, thiserror::Error, PartialEq, Eq)]

@@ -77,7 +77,8 @@ fn the_log_is_byte_identical_whatever_the_speed_and_max_time_stops_the_run() {
         assert!(err.contains("steps=200 "), "{err}");
     }
     let (ta, tb) = (std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
-    let _ = (std::fs::remove_file(&a), std::fs::remove_file(&b));
+    std::fs::remove_file(&a).unwrap();
+    std::fs::remove_file(&b).unwrap();
     assert_eq!(ta, tb);
     let text = String::from_utf8(ta).unwrap();
     let lines: Vec<&str> = text.lines().collect();
@@ -107,7 +108,7 @@ fn sigterm_stops_cleanly_flushes_the_log_and_prints_the_counters() {
     let err = stderr_of(&mut child);
     assert!(err.contains("steps=10 resends=0 stale=0 garbage=0 other=1"), "{err}");
     let text = std::fs::read_to_string(&log).unwrap();
-    let _ = std::fs::remove_file(&log);
+    std::fs::remove_file(&log).unwrap();
     assert_eq!(text.lines().count(), 1 + 11);
 }
 
@@ -129,7 +130,7 @@ fn a_bad_scenario_names_the_field() {
         .args(["--scenario", path.to_str().unwrap(), "--bind", "127.0.0.1:0"])
         .output()
         .unwrap();
-    let _ = std::fs::remove_file(&path);
+    std::fs::remove_file(&path).unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("faults[0].motor"));
 }

@@ -1,4 +1,4 @@
-//! Desired attitude η2d → desired body rate ν2d (control.md 2.4; the paper is silent here).
+//! Desired attitude η2d → desired body rate ν2d (our choice; the paper is silent here).
 //!
 //! ν2d = J2(η2)⁻¹ (η̇2d + K_η (η2d − η2)), with the yaw error wrapped. If the rate loop were
 //! perfect the attitude error would obey ė_η = −K_η e_η. The roll/pitch rates η̇2d come from a
@@ -55,7 +55,7 @@ pub fn rate_command(
 }
 
 /// Exact zero-order-hold update of the dirty-derivative filter over one sample `ts`:
-/// ξ[k+1] = η2d + e^{−Ts/T_f} (ξ[k] − η2d).
+/// `ξ[k+1] = η2d + e^{−Ts/T_f} (ξ[k] − η2d)`.
 #[inline]
 pub fn filter_sample(gains: &AttitudeGains, desired: &V3, xi: &V3, ts: f64) -> V3 {
     let decay = (-ts / gains.filter_time).exp();

@@ -1,4 +1,5 @@
-//! Every option of the cascade (control.md 10), with the paper-faithful defaults.
+//! Every option of the cascade, with the paper-faithful defaults: where the paper is silent or
+//! ambiguous, the alternative readings stay selectable here.
 
 use super::attitude::AttitudeGains;
 use super::position::PositionGains;

@@ -22,7 +22,8 @@ impl Attitude {
         Self { s_phi, c_phi, s_theta, c_theta, s_psi, c_psi }
     }
 
-    /// b3 = J1(η2) e3, the thrust direction (third column of J1, control.md 1.4).
+    /// b3 = J1(η2) e3 = (cφsθcψ + sφsψ, cφsθsψ − sφcψ, cφcθ), the body z-axis and thrust
+    /// direction of eq (2) (third column of J1).
     #[inline]
     pub fn body_z(&self) -> V3 {
         let Self { s_phi: sf, c_phi: cf, s_theta: st, c_theta: ct, s_psi: sp, c_psi: cp } = *self;

@@ -3,7 +3,8 @@
 //! The cascade of the paper (Figures 1-2), outermost first:
 //! * [`position`]: virtual PD control U of eqs (5)-(7),
 //! * [`thrust`]: total thrust u and desired roll/pitch from U, eqs (9)-(20),
-//! * [`attitude`]: desired attitude to desired body rates ν2d (control.md 2.4, our choice),
+//! * [`attitude`]: desired attitude to desired body rates ν2d by kinematic inversion with a
+//!   proportional attitude loop (our choice: the paper does not say how ν2d is formed),
 //! * [`rate`]: the rate loop behind one trait: ECAA (Theorem 3.1), the new scheme
 //!   (Theorem 3.2), the ASMC baseline and a PID baseline,
 //! * [`mixer`]: wrench (u, τ) to quad-X rotor commands.

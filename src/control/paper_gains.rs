@@ -1,8 +1,11 @@
-//! The paper's gain sets (45), (46), (48), (49), mapped to the schemes as control.md 5 decides.
+//! The paper's gain sets (45), (46), (48), (49), mapped to the schemes as the paper's sentences say.
 //!
 //! The paper prints Λ in (45)/(48), which its sentences tie to ECAA, and Γ in (46)/(49), tied to
 //! the new scheme, while ECAA's law (27) uses Γ and the new scheme's (35) uses Λ. We follow the
-//! sentences (the symbols are swapped); `SymbolLiteral` keeps the other reading for traceability.
+//! sentences (the symbols are swapped): the text says the gains of ECAA are higher than those of
+//! the new scheme, which with identical K1, K2 can only mean the adaptation gains, and the new
+//! scheme diverges at once with Λ = (100, 10, 100) because ρ3 adds Λ3 ν S (|S| ~ 10³) straight
+//! to the inertia estimate. `SymbolLiteral` keeps the other reading for traceability.
 
 use super::config::ControlConfig;
 use super::position::PositionGains;

@@ -1,7 +1,9 @@
 //! Total thrust and desired roll/pitch from the virtual control U, eqs (9)-(20).
 //!
 //! With A = U + g e3 + (k_t/m) v, eq (9) reads A = (u/m) b3. Projecting on the heading gives
-//! (13)/(20) for θ, (16)/(17)/(19) for φ and (12)/(18) or (15) for u (control.md 2.2).
+//! (13)/(20) for θ, (16)/(17)/(19) for φ and (12)/(18) or (15) for u: with
+//! b3 = (cφsθcψ + sφsψ, cφsθsψ − sφcψ, cφcθ), A1 cψ + A2 sψ = (u/m) cφ sθ, A3 = (u/m) cφ cθ and
+//! A1 sψ − A2 cψ = (u/m) sφ.
 
 use super::frames::Attitude;
 use super::V3;
@@ -22,7 +24,9 @@ impl Default for VehicleModel {
     }
 }
 
-/// Which velocity the drag compensation in A uses (control.md 2.3.1).
+/// Which velocity the drag compensation in A uses. The paper prints the desired velocities in
+/// (19)-(20) but the actual η̇1 in (8)-(18); with the desired ones the loop is the PD loop with
+/// K_D + k_t/m instead of K_D, still stable.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum DragVelocity {
     /// The measured η̇1, consistent with (8)-(18): the translational loop is exactly η̈1 = U.

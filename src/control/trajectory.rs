@@ -1,5 +1,5 @@
-//! Desired trajectories η1d(t), ψd(t) with their derivatives (control.md 8.4: the paper never
-//! states η1d; Figure 8 shows a 3-D path, so the default is a climbing helix).
+//! Desired trajectories η1d(t), ψd(t) with their derivatives (the paper never states η1d;
+//! Figure 8 shows a 3-D path, so the default is a climbing helix).
 
 use super::V3;
 
@@ -30,7 +30,8 @@ impl Reference {
 pub enum YawProfile {
     /// ψd ≡ value (the paper's implicit default is 0).
     Constant(f64),
-    /// ψd = amplitude · sin(ω t) (control.md 2.3: 0.2 sin 0.5t keeps the r fitness meaningful).
+    /// ψd = amplitude · sin(ω t). With ψd ≡ 0 the desired r is tiny and the r fitness (47) is
+    /// ill-conditioned, even negative; 0.2 sin 0.5t keeps it meaningful.
     Sine { amplitude: f64, omega: f64 },
 }
 

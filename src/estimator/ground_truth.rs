@@ -42,7 +42,7 @@ impl GroundTruth {
         }
     }
 
-    fn from_truth(&self, s: &HIL_STATE_QUATERNION_DATA) -> Measurement {
+    fn measure_truth(&self, s: &HIL_STATE_QUATERNION_DATA) -> Measurement {
         let (euler, _) = paper_attitude(&quaternion(s.attitude_quaternion));
         let g = Geodetic { lat: f64::from(s.lat) * 1e-7, lon: f64::from(s.lon) * 1e-7, alt: f64::from(s.alt) * 1e-3 };
         let velocity_ned = V3::new(f64::from(s.vx), f64::from(s.vy), f64::from(s.vz)) * 0.01;
@@ -68,7 +68,7 @@ impl StateEstimator for GroundTruth {
         if let Some(o) = self.odometry.as_ref().filter(|o| o.time_usec == time_usec) {
             return Some(Self::from_odometry(o));
         }
-        self.truth.as_ref().map(|t| self.from_truth(t))
+        self.truth.as_ref().map(|t| self.measure_truth(t))
     }
 
     fn reset(&mut self) {

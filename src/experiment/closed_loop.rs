@@ -6,12 +6,13 @@ use super::setup::{Mode, RunSpec, Start};
 use crate::control::frames::Attitude;
 use crate::control::mixer::Mixer;
 use crate::control::thrust::thrust_and_attitude;
-use crate::control::{Cascade, CascadeOutput, CascadeState, Measurement, V3};
-use serde::Serialize;
+use crate::control::{Cascade, CascadeOutput, CascadeState, Measurement, Reference, V3};
 use plant::integrator::{rk4_step_from, OdeState};
 use plant::kinematics::EulerTrig;
 use plant::rotors::ActuatorModel;
 use plant::{ActuatorInput, Plant, PlantState};
+use serde::Serialize;
+use std::cell::Cell;
 use std::time::Instant;
 
 /// A run stopped because the state left any sensible range.
@@ -48,7 +49,8 @@ pub struct RunResult {
 struct Joint {
     plant: PlantState,
     control: CascadeState,
-    /// ∫τ² dt and ∫|τ| dt, integrated as ODE states (control.md 8.1).
+    /// ∫τ² dt and ∫|τ| dt, integrated as ODE states by the same RK4 step as the plant, so the
+    /// effort does not depend on how often τ is sampled.
     energy: V3,
     impulse: V3,
 }
@@ -191,63 +193,77 @@ fn check(x: &PlantState, c: &CascadeState) -> Option<String> {
     None
 }
 
-/// Runs one closed loop.
-pub fn simulate(spec: &RunSpec) -> RunResult {
-    let started = Instant::now();
-    let cascade = Cascade::new(spec.control.clone());
-    let x0 = initial_state(spec);
-    let period = spec.mode.period();
-    let plant_dt = match spec.mode {
-        Mode::Continuous { dt } => dt,
-        Mode::Sampled { ts, substeps } => ts / substeps.max(1) as f64,
-    };
-    let act = Actuation {
-        model: spec.scenario.actuator.model,
-        mixer: Mixer {
-            arm_length: spec.scenario.actuator.rotors.arm_length,
-            max_thrust: spec.scenario.actuator.rotors.max_thrust,
-            yaw_moment_ratio: spec.scenario.actuator.rotors.yaw_moment_ratio,
-        },
-    };
-    let mut ctrl = cascade.initial_state(&spec.trajectory.at(0.0), &measure(&x0));
-    let mut x_start = x0;
-    if act.model == ActuatorModel::Rotors {
-        // Rotors already at the thrusts the first command asks for (no spin-up transient).
-        let (out, _) = cascade.evaluate(&spec.trajectory.at(0.0), &measure(&x0), &ctrl);
-        if let ActuatorInput::Motors(c) = act.input(&out) {
-            x_start.rotor_thrust = spec.scenario.actuator.rotors.thrust_setpoint(&c);
+/// The fixed parts of one run: what it flies and how the wrench reaches the plant.
+struct ClosedLoop<'a> {
+    spec: &'a RunSpec,
+    cascade: &'a Cascade,
+    act: Actuation,
+    /// The reference at the last stage time: RK4's two midpoint stages share t + dt/2.
+    last_reference: Cell<(f64, Reference)>,
+}
+
+/// What changes from one controller period to the next.
+struct LoopState {
+    plant: Plant,
+    ctrl: CascadeState,
+    /// ∫τ² dt and ∫|τ| dt so far.
+    energy: V3,
+    impulse: V3,
+}
+
+impl<'a> ClosedLoop<'a> {
+    fn new(spec: &'a RunSpec, cascade: &'a Cascade) -> Self {
+        let act = Actuation {
+            model: spec.scenario.actuator.model,
+            mixer: Mixer {
+                arm_length: spec.scenario.actuator.rotors.arm_length,
+                max_thrust: spec.scenario.actuator.rotors.max_thrust,
+                yaw_moment_ratio: spec.scenario.actuator.rotors.yaw_moment_ratio,
+            },
+        };
+        Self { spec, cascade, act, last_reference: Cell::new((f64::NAN, spec.trajectory.at(0.0))) }
+    }
+
+    /// Plant and controller at t = 0.
+    fn start(&self) -> LoopState {
+        let spec = self.spec;
+        let x0 = initial_state(spec);
+        let plant_dt = match spec.mode {
+            Mode::Continuous { dt } => dt,
+            Mode::Sampled { ts, substeps } => ts / substeps.max(1) as f64,
+        };
+        let ctrl = self.cascade.initial_state(&spec.trajectory.at(0.0), &measure(&x0));
+        let mut x_start = x0;
+        if self.act.model == ActuatorModel::Rotors {
+            // Rotors already at the thrusts the first command asks for (no spin-up transient).
+            let (out, _) = self.cascade.evaluate(&spec.trajectory.at(0.0), &measure(&x0), &ctrl);
+            if let ActuatorInput::Motors(c) = self.act.input(&out) {
+                x_start.rotor_thrust = spec.scenario.actuator.rotors.thrust_setpoint(&c);
+            }
+        }
+        LoopState {
+            plant: Plant::new(&spec.scenario, x_start, plant_dt),
+            ctrl,
+            energy: V3::zeros(),
+            impulse: V3::zeros(),
         }
     }
-    let mut plant = Plant::new(&spec.scenario, x_start, plant_dt);
-    let n = (spec.duration / period).round() as u64;
-    let mut rec = Recorder {
-        spec,
-        cascade: &cascade,
-        series: TimeSeries { label: spec.label.clone(), samples: Vec::new() },
-        next_record: 0,
-        record_every: ((spec.record_interval / period).round() as u64).max(1),
-        fitness: FitnessAccumulator::default(),
-        sums: EffortSums::default(),
-        sums_at_window_start: None,
-        previous_tau: None,
-    };
-    let mut divergence = None;
-    let controller = spec.control.rate_kind.name().to_string();
-    let mut energy = V3::zeros();
-    let mut impulse = V3::zeros();
-    // The reference at the last stage time: RK4's two midpoint stages share t + dt/2.
-    let last_reference = std::cell::Cell::new((f64::NAN, spec.trajectory.at(0.0)));
-    let reference_at = |t: f64| {
-        let (tc, r) = last_reference.get();
+
+    /// The reference at stage time `t`, reusing the previous one when `t` repeats.
+    #[inline]
+    fn reference_at(&self, t: f64) -> Reference {
+        let (tc, r) = self.last_reference.get();
         if tc == t {
             return r;
         }
-        let r = spec.trajectory.at(t);
-        last_reference.set((t, r));
+        let r = self.spec.trajectory.at(t);
+        self.last_reference.set((t, r));
         r
-    };
-    // d/dt of the joint state, sharing the attitude trigonometry between plant and controller.
-    let joint_rhs = |p: &Plant, t: f64, j: &Joint| -> (CascadeOutput, Joint) {
+    }
+
+    /// d/dt of the joint state, sharing the attitude trigonometry between plant and controller.
+    #[inline]
+    fn joint_rhs(&self, p: &Plant, t: f64, j: &Joint) -> (CascadeOutput, Joint) {
         let trig = EulerTrig::new(&j.plant.euler);
         let att = Attitude {
             s_phi: trig.s_phi,
@@ -257,74 +273,125 @@ pub fn simulate(spec: &RunSpec) -> RunResult {
             s_psi: trig.s_psi,
             c_psi: trig.c_psi,
         };
-        let (o, dc) = cascade.evaluate_with_attitude(&reference_at(t), &measure(&j.plant), &att, &j.control);
+        let (o, dc) = self.cascade.evaluate_with_attitude(&self.reference_at(t), &measure(&j.plant), &att, &j.control);
         let d = Joint {
-            plant: p.rhs_with_trig(t, &j.plant, &trig, &act.input(&o)),
+            plant: p.rhs_with_trig(t, &j.plant, &trig, &self.act.input(&o)),
             control: dc,
             energy: o.torque.component_mul(&o.torque),
             impulse: o.torque.abs(),
         };
         (o, d)
-    };
-    for k in 0..=n {
-        let t = k as f64 * period;
-        let mut k1 = None;
-        let out = match spec.mode {
+    }
+
+    /// The controller output at t_k. Continuous mode also returns the joint derivative there (the
+    /// first RK4 stage of the coming step); sampled mode advances the controller state unless
+    /// this is the last sample (`more` false).
+    #[inline]
+    fn output(&self, s: &mut LoopState, t: f64, more: bool) -> (CascadeOutput, Option<Joint>) {
+        match self.spec.mode {
             Mode::Continuous { .. } => {
-                let j = Joint { plant: *plant.state(), control: ctrl, energy, impulse };
-                let (out, d) = joint_rhs(&plant, t, &j);
-                k1 = Some(d);
-                out
+                let j = Joint { plant: *s.plant.state(), control: s.ctrl, energy: s.energy, impulse: s.impulse };
+                let (out, d) = self.joint_rhs(&s.plant, t, &j);
+                (out, Some(d))
             }
             Mode::Sampled { .. } => {
-                let mut next = ctrl;
-                let out = cascade.sample(&spec.trajectory.at(t), &measure(plant.state()), &mut next, period);
-                if k < n {
-                    ctrl = next;
+                let mut next = s.ctrl;
+                let out = self.cascade.sample(
+                    &self.spec.trajectory.at(t),
+                    &measure(s.plant.state()),
+                    &mut next,
+                    self.spec.mode.period(),
+                );
+                if more {
+                    s.ctrl = next;
                 }
-                out
+                (out, None)
             }
-        };
-        rec.sums.integral_sq = energy;
-        rec.sums.integral_abs = impulse;
-        rec.observe(k, t, &plant, &ctrl, &out);
+        }
+    }
+
+    /// Advances plant, controller and effort integrals from t_k to t_{k+1}.
+    #[inline]
+    fn advance(&self, s: &mut LoopState, t: f64, out: &CascadeOutput, k1: Option<Joint>) {
+        match self.spec.mode {
+            Mode::Continuous { dt } => {
+                let j0 = Joint { plant: *s.plant.state(), control: s.ctrl, energy: s.energy, impulse: s.impulse };
+                let k1 = k1.expect("continuous mode evaluates k1 in `output`");
+                let j1 = rk4_step_from(&j0, t, dt, &k1, |t, j| self.joint_rhs(&s.plant, t, j).1);
+                s.ctrl = j1.control;
+                s.energy = j1.energy;
+                s.impulse = j1.impulse;
+                s.plant.commit(j1.plant);
+            }
+            Mode::Sampled { substeps, ts } => {
+                let input = self.act.input(out);
+                for _ in 0..substeps.max(1) {
+                    s.plant.step(&input);
+                }
+                s.energy += out.torque.component_mul(&out.torque) * ts;
+                s.impulse += out.torque.abs() * ts;
+            }
+        }
+    }
+}
+
+impl<'a> Recorder<'a> {
+    fn new(spec: &'a RunSpec, cascade: &'a Cascade) -> Self {
+        Recorder {
+            spec,
+            cascade,
+            series: TimeSeries { label: spec.label.clone(), samples: Vec::new() },
+            next_record: 0,
+            record_every: ((spec.record_interval / spec.mode.period()).round() as u64).max(1),
+            fitness: FitnessAccumulator::default(),
+            sums: EffortSums::default(),
+            sums_at_window_start: None,
+            previous_tau: None,
+        }
+    }
+}
+
+/// The divergence report for a state that failed [`check`] with reason `why`.
+fn divergence(spec: &RunSpec, plant: &Plant, why: &str) -> Divergence {
+    let controller = spec.control.rate_kind.name().to_string();
+    let x = plant.state();
+    let t = plant.time();
+    Divergence {
+        time: t,
+        message: format!(
+            "{}: {} diverged at t = {t:.6} s ({why}); position {:?}, euler {:?}, rates {:?}",
+            spec.label,
+            controller,
+            x.position.as_slice(),
+            x.euler.as_slice(),
+            x.rates.as_slice()
+        ),
+        controller,
+    }
+}
+
+/// Runs one closed loop.
+pub fn simulate(spec: &RunSpec) -> RunResult {
+    let started = Instant::now();
+    let cascade = Cascade::new(spec.control.clone());
+    let closed = ClosedLoop::new(spec, &cascade);
+    let mut s = closed.start();
+    let period = spec.mode.period();
+    let n = (spec.duration / period).round() as u64;
+    let mut rec = Recorder::new(spec, &cascade);
+    let mut diverged = None;
+    for k in 0..=n {
+        let t = k as f64 * period;
+        let (out, k1) = closed.output(&mut s, t, k < n);
+        rec.sums.integral_sq = s.energy;
+        rec.sums.integral_abs = s.impulse;
+        rec.observe(k, t, &s.plant, &s.ctrl, &out);
         if k == n {
             break;
         }
-        match spec.mode {
-            Mode::Continuous { dt } => {
-                let j0 = Joint { plant: *plant.state(), control: ctrl, energy, impulse };
-                let k1 = k1.expect("continuous mode evaluates k1 above");
-                let j1 = rk4_step_from(&j0, t, dt, &k1, |t, j| joint_rhs(&plant, t, j).1);
-                ctrl = j1.control;
-                energy = j1.energy;
-                impulse = j1.impulse;
-                plant.commit(j1.plant);
-            }
-            Mode::Sampled { substeps, .. } => {
-                let input = act.input(&out);
-                for _ in 0..substeps.max(1) {
-                    plant.step(&input);
-                }
-                energy += out.torque.component_mul(&out.torque) * period;
-                impulse += out.torque.abs() * period;
-            }
-        }
-        if let Some(why) = check(plant.state(), &ctrl) {
-            let x = plant.state();
-            let t = plant.time();
-            divergence = Some(Divergence {
-                time: t,
-                controller: controller.clone(),
-                message: format!(
-                    "{}: {} diverged at t = {t:.6} s ({why}); position {:?}, euler {:?}, rates {:?}",
-                    spec.label,
-                    controller,
-                    x.position.as_slice(),
-                    x.euler.as_slice(),
-                    x.rates.as_slice()
-                ),
-            });
+        closed.advance(&mut s, t, &out, k1);
+        if let Some(why) = check(s.plant.state(), &s.ctrl) {
+            diverged = Some(divergence(spec, &s.plant, &why));
             break;
         }
     }
@@ -335,8 +402,8 @@ pub fn simulate(spec: &RunSpec) -> RunResult {
         fitness_desired_mean: rec.fitness.desired_mean(),
         effort_full: rec.sums.since(&EffortSums::default()),
         effort_window: rec.sums.since(&window_start),
-        divergence,
-        steps: plant.step_index(),
+        divergence: diverged,
+        steps: s.plant.step_index(),
         wall_time: started.elapsed().as_secs_f64(),
         series: rec.series,
     }

@@ -1,4 +1,6 @@
-//! Metrics of §IV: fitness (47) and the torque-effort candidates (control.md 7).
+//! Metrics of §IV: fitness (47) and the torque-effort candidates. The paper never defines its
+//! "total effort of τ", so every plausible reading is computed; ∫τ² dt over [0, 7] s matches the
+//! q/p ratios of Tables 3 and 5 best and is reported as the headline.
 
 use crate::control::V3;
 use serde::Serialize;
@@ -75,7 +77,7 @@ impl AxisTotals {
     }
 }
 
-/// All effort candidates of control.md 7.2 over one window.
+/// All effort candidates (a)-(f) over one window, per axis and in total.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
 pub struct Effort {
     /// (a) ∫|τ| dt.

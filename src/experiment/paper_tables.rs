@@ -10,7 +10,8 @@ pub const TABLE2_FITNESS_S1: [(&str, Row4); 3] = [
     ("new", [98.9904, 98.6254, 96.4960, 98.0373]),
 ];
 
-/// Table 3: "total effort of τ", scenario 1 (the paper does not define it; control.md 7.2).
+/// Table 3: "total effort of τ", scenario 1 (the paper does not define it; its per-axis ratios
+/// fit ∫τ² dt over [0, 7] s best).
 /// The printed totals are about 31 above the sums of the rows for New and ASMC.
 pub const TABLE3_EFFORT_S1: [(&str, Row4); 3] = [
     ("asmc", [3.0323e4, 4.5003e4, 17.4044, 7.5374e4]),

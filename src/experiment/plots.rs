@@ -35,7 +35,11 @@ use anyhow::{ensure, Context, Result};
 use plotters::chart::SeriesAnno;
 use plotters::coord::Shift;
 use plotters::element::DashedPathElement;
-use plotters::prelude::*;
+use plotters::prelude::{
+    BitMapBackend, ChartBuilder, ChartContext, Color, CoordTranslate, DashedLineSeries, DrawingArea, DrawingBackend,
+    IntoDrawingArea, IntoTextStyle, LineSeries, PathElement, RGBColor, SVGBackend, SeriesLabelPosition, Text, BLACK,
+    WHITE,
+};
 use plotters::style::{register_font, FontStyle};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -246,7 +250,7 @@ fn segments<P>(points: impl Iterator<Item = Option<P>>) -> Vec<Vec<P>> {
     out
 }
 
-/// The curve (t, value(sample)[axis]) of one run.
+/// The curve `(t, value(sample)[axis])` of one run.
 fn time_curve(
     label: &str,
     color: RGBColor,
@@ -559,7 +563,9 @@ fn legend_position(
     (y0, y1): (f64, f64),
     (w, h): (u32, u32),
 ) -> SeriesLabelPosition {
-    use SeriesLabelPosition::*;
+    use SeriesLabelPosition::{
+        LowerLeft, LowerMiddle, LowerRight, MiddleLeft, MiddleRight, UpperLeft, UpperMiddle, UpperRight,
+    };
     // Estimated legend box in pixels (14 px labels, 30 px legend icons, 8 px margins), as a
     // fraction of the plotting area.
     let chars = panel.curves.iter().map(|c| c.label.chars().count()).max().unwrap_or(0) as f64;
@@ -625,6 +631,9 @@ fn write_figure(dir: &Path, stem: &str, fig: &impl Figure) -> Result<Vec<PathBuf
         std::fs::rename(&tmp, &png).with_context(|| format!("renaming {} to {}", tmp.display(), png.display()))
     })();
     if let Err(e) = drawn {
+        // Best-effort cleanup: the drawing error is the one to report, and the temporary file
+        // may never have been created.
+        #[allow(clippy::let_underscore_must_use)]
         let _ = std::fs::remove_file(&tmp);
         return Err(e.context(format!("writing {} ({})", png.display(), fig.caption())));
     }
@@ -676,6 +685,13 @@ mod tests {
         TimeSeries { label: label.to_string(), samples }
     }
 
+    /// Removes a test directory. It may not exist (before the first run), and one left behind in
+    /// the temporary directory is harmless, so a failure is ignored.
+    #[allow(clippy::let_underscore_must_use)]
+    fn remove_test_dir(dir: &Path) {
+        let _ = std::fs::remove_dir_all(dir);
+    }
+
     fn check(paths: &[PathBuf], caption: &str) {
         for p in paths {
             assert!(p.exists(), "{} missing", p.display());
@@ -696,7 +712,7 @@ mod tests {
     #[test]
     fn writes_all_figures() {
         let dir = std::env::temp_dir().join(format!("autopilot-plots-test-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
+        remove_test_dir(&dir);
         let a = synthetic("ecaa", 0.0, 1.0);
         let mut b = synthetic("new", 0.4, 1.2);
         // A non-finite sample must be skipped, not break the figure.
@@ -737,13 +753,13 @@ mod tests {
             .filter(|e| e.file_name().to_string_lossy().contains(".tmp"))
             .collect();
         assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
-        let _ = std::fs::remove_dir_all(&dir);
+        remove_test_dir(&dir);
     }
 
     #[test]
     fn degenerate_runs_still_plot() {
         let dir = std::env::temp_dir().join(format!("autopilot-plots-degenerate-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
+        remove_test_dir(&dir);
         let empty = TimeSeries { label: "empty".to_string(), samples: Vec::new() };
         let mut nan = synthetic("nan", 0.0, 1.0);
         for s in &mut nan.samples {
@@ -757,7 +773,7 @@ mod tests {
         let paths = plot_initial_conditions(&dir, "deg", "Degenerate", &[&constant]).unwrap();
         check(&paths, "Degenerate");
         assert!(plot_scenario(&dir, "none", "None", &[]).is_err());
-        let _ = std::fs::remove_dir_all(&dir);
+        remove_test_dir(&dir);
     }
 
     #[test]

@@ -20,7 +20,7 @@ use super::closed_loop::RunResult;
 use super::metrics::{AxisTotals, Fitness};
 use super::paper_tables::{lookup, Row4, TABLE2_FITNESS_S1, TABLE3_EFFORT_S1, TABLE4_FITNESS_S2, TABLE5_EFFORT_S2};
 use serde::Serialize;
-use std::fmt::Write;
+use std::fmt::{self, Write};
 
 /// One run with its place in the study.
 #[derive(Clone, Debug)]
@@ -95,7 +95,6 @@ fn fmt_value(v: Option<f64>) -> String {
     }
 }
 
-/// Markdown table: rows p, q, r, last; for each controller "ours" then "paper" when printed.
 /// Which runs one table shows.
 struct TableOf<'a> {
     scenario: u8,
@@ -103,20 +102,23 @@ struct TableOf<'a> {
     controllers: &'a [&'a str],
 }
 
-fn table(
+/// Appends a Markdown table to `s`: rows p, q, r, `last_row`; for each controller "ours", then
+/// "paper" when the paper prints a value.
+fn write_table(
+    s: &mut String,
     title: &str,
     runs: &[StudyRun],
     of: &TableOf,
     paper: &[(&str, Row4)],
     last_row: &str,
     value: impl Fn(&RunResult, usize) -> f64,
-) -> String {
+) -> fmt::Result {
     let TableOf { scenario, mode, controllers } = *of;
-    let mut s = format!("### {title}\n\n| variable |");
+    write!(s, "### {title}\n\n| variable |")?;
     for c in controllers {
-        let _ = write!(s, " {c} (ours) |");
+        write!(s, " {c} (ours) |")?;
         if paper.iter().any(|(p, _)| p == c) {
-            let _ = write!(s, " {c} (paper) |");
+            write!(s, " {c} (paper) |")?;
         }
     }
     s.push_str("\n|---|");
@@ -128,7 +130,7 @@ fn table(
     }
     s.push('\n');
     for (row, name) in ["p", "q", "r", last_row].iter().enumerate() {
-        let _ = write!(s, "| {name} |");
+        write!(s, "| {name} |")?;
         for c in controllers {
             let ours = find(runs, scenario, 1, c, mode).map(|r| {
                 if r.result.divergence.is_some() {
@@ -137,70 +139,73 @@ fn table(
                     value(&r.result, row)
                 }
             });
-            let _ = write!(s, " {} |", fmt_value(ours));
+            write!(s, " {} |", fmt_value(ours))?;
             if paper.iter().any(|(p, _)| p == c) {
-                let _ = write!(s, " {} |", fmt_value(lookup(paper, c, row)));
+                write!(s, " {} |", fmt_value(lookup(paper, c, row)))?;
             }
         }
         s.push('\n');
     }
     s.push('\n');
-    s
+    Ok(())
 }
 
-/// The four tables of the paper for one mode, with our extra controllers appended.
-pub fn paper_tables(runs: &[StudyRun], mode: &str, mode_text: &str) -> String {
+/// Appends the four tables of the paper for one mode, with our extra controllers appended.
+pub fn write_paper_tables(out: &mut String, runs: &[StudyRun], mode: &str, mode_text: &str) -> fmt::Result {
     let s1 = ["asmc", "ecaa", "new", "new-exact", "pid"];
     let s2 = ["ecaa", "new", "new-exact", "asmc", "pid"];
     let fit = |r: &RunResult, row| fitness_row(&r.fitness, row);
     let eff = |r: &RunResult, row| effort_row(&r.effort_full.integral_sq, row);
-    let mut out = String::new();
     let (one, two) = (TableOf { scenario: 1, mode, controllers: &s1 }, TableOf { scenario: 2, mode, controllers: &s2 });
-    out += &table(
+    write_table(
+        out,
         &format!("Table 2: fitness (%) of the rotational states, scenario 1, IC1, {mode_text}"),
         runs,
         &one,
         &TABLE2_FITNESS_S1,
         "average",
         fit,
-    );
-    out += &table(
+    )?;
+    write_table(
+        out,
         &format!("Table 3: torque effort ∫τ² dt over [0, 7] s, scenario 1, IC1, {mode_text}"),
         runs,
         &one,
         &TABLE3_EFFORT_S1,
         "total",
         eff,
-    );
-    out += &table(
+    )?;
+    write_table(
+        out,
         &format!("Table 4: fitness (%), scenario 2 (w2 × 1.5), IC1, {mode_text}"),
         runs,
         &two,
         &TABLE4_FITNESS_S2,
         "average",
         fit,
-    );
-    out += &table(
+    )?;
+    write_table(
+        out,
         &format!("Table 5: torque effort ∫τ² dt over [0, 7] s, scenario 2, IC1, {mode_text}"),
         runs,
         &two,
         &TABLE5_EFFORT_S2,
         "total",
         eff,
-    );
-    out
+    )?;
+    Ok(())
 }
 
-/// Every run in one table: fitness average, q fitness, effort total, divergence.
-pub fn all_runs_table(runs: &[StudyRun]) -> String {
-    let mut s = String::from(
+/// Appends every run in one table: fitness per axis and average, effort totals, divergence.
+pub fn write_all_runs_table(s: &mut String, runs: &[StudyRun]) -> fmt::Result {
+    s.push_str(
         "### All runs\n\n| scenario | IC | controller | mode | fit p | fit q | fit r | fit avg | ∫τ² total [0,7] | ∫τ² total [0.1,7] | ∫|τ| total | TV total | wall (s) | status |\n|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|\n",
     );
     for r in runs {
         let x = &r.result;
         let ok = x.divergence.is_none();
         let v = |f: f64| if ok { fmt_value(Some(f)) } else { "—".into() };
-        let _ = writeln!(
+        writeln!(
             s,
             "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.3} | {} |",
             r.scenario,
@@ -220,10 +225,10 @@ pub fn all_runs_table(runs: &[StudyRun]) -> String {
                 None => "ok".to_string(),
                 Some(d) => format!("diverged at t = {:.4} s", d.time),
             }
-        );
+        )?;
     }
     s.push('\n');
-    s
+    Ok(())
 }
 
 /// Checks the paper's qualitative claims against our runs for one mode.
@@ -297,11 +302,11 @@ pub fn check_claims(runs: &[StudyRun], mode: &str) -> Vec<Claim> {
     claims
 }
 
-/// Markdown list of the claims.
-pub fn claims_text(claims: &[Claim]) -> String {
-    let mut s = String::from("### Claims of the paper\n\n");
+/// Appends the claims as a Markdown list.
+pub fn write_claims(s: &mut String, claims: &[Claim]) -> fmt::Result {
+    s.push_str("### Claims of the paper\n\n");
     for c in claims {
-        let _ = writeln!(
+        writeln!(
             s,
             "- **{}** ({}) — {}: paper {}, ours {}.",
             c.claim,
@@ -309,10 +314,10 @@ pub fn claims_text(claims: &[Claim]) -> String {
             if c.reproduced { "reproduces" } else { "does NOT reproduce" },
             c.paper,
             c.ours
-        );
+        )?;
     }
     s.push('\n');
-    s
+    Ok(())
 }
 
 /// The `summary.json` document.

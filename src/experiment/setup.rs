@@ -13,7 +13,8 @@ pub enum Mode {
     /// continuous-time analysis); reference dt = 1e-5 s.
     Continuous { dt: f64 },
     /// Controller at period `ts` with zero-order hold on u and τ; the plant takes `substeps`
-    /// RK4 steps per sample (the real autopilot is sampled: control.md 8.2).
+    /// RK4 steps per sample (the real autopilot is sampled; the plant is integrated at Ts/10 by
+    /// default).
     Sampled { ts: f64, substeps: u32 },
 }
 
@@ -34,7 +35,9 @@ impl Mode {
     }
 }
 
-/// Where the vehicle starts (control.md 2.5).
+/// Where the vehicle starts. The paper gives only ν2(0) (eq 50). Starting on the trajectory keeps
+/// the commands small; from the origin at rest the first commands are θd ≈ 24° and ν2d(0) ≈
+/// (−4.1, 8.4, 0) rad/s, and continuous ECAA then needs dt ≤ 1e-5 s.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Start {
     /// On the trajectory with matching velocity at the trim attitude (default).

@@ -1,12 +1,14 @@
 //! `autopilot repro`: the paper's whole simulation study, in process.
 
 use super::closed_loop::simulate;
-use super::report::{all_runs_table, check_claims, claims_text, paper_tables, summary_json, Settings, StudyRun};
+use super::report::{
+    check_claims, summary_json, write_all_runs_table, write_claims, write_paper_tables, Settings, StudyRun,
+};
 use super::setup::{paper_run, Mode, Variant};
 use crate::control::trajectory::{Trajectory, YawProfile};
 use crate::fsutil::write_bytes_atomically;
 use anyhow::Context;
-use rayon::prelude::*;
+use rayon::iter::{IntoParallelRefIterator, ParallelIterator};
 use std::path::{Path, PathBuf};
 
 /// What to run.
@@ -15,7 +17,8 @@ pub struct StudyOptions {
     pub out: PathBuf,
     /// Continuous-mode RK4 step (reference 1e-5 s).
     pub dt: f64,
-    /// Sampled-mode controller period and plant substeps (control.md 8.2: 1e-4 s, 10).
+    /// Sampled-mode controller period and plant substeps (default 1e-4 s and 10: with K1 ≈ 10³
+    /// rad/s sampled ECAA diverges already at Ts = 2e-4 s).
     pub ts: f64,
     pub substeps: u32,
     pub scenarios: Vec<u8>,
@@ -93,21 +96,22 @@ pub fn run_study(opts: &StudyOptions) -> anyhow::Result<StudyOutput> {
     claims.extend(check_claims(&runs, "sampled"));
     let mut report = String::from("# Reproduction of the paper's simulation study\n\n");
     report += "Plant: Table 1, inertia ×1.5 from t = 4 s, w2 of §IV (×1.5 in scenario 2), ideal wrench. \
-               Trajectory: helix R = 1 m, ω = 0.5 rad/s, z0 = 1 m, climb 0.2 m/s (control.md 8.4), \
-               start on the trajectory at trim with ν2(0) from eq (50). Gains (45)/(46) and (48)/(49) \
-               mapped as control.md 5. Effort: ∫τ² dt over [0, 7] s (the paper does not define it; \
+               Trajectory: helix R = 1 m, ω = 0.5 rad/s, z0 = 1 m, climb 0.2 m/s (the paper never \
+               states η1d; Figure 8 shows a 3-D path), start on the trajectory at trim with ν2(0) from \
+               eq (50). Gains (45)/(46) and (48)/(49) mapped to the schemes as the paper's sentences say \
+               (its Λ and Γ symbols are swapped). Effort: ∫τ² dt over [0, 7] s (the paper does not define it; \
                the other candidates are in summary.json). Fitness: eq (47) on [0.1, 7] s.\n\n";
     if !opts.yaw_sine {
         report += "With ψd ≡ 0 the desired yaw rate r_d is tiny and the r fitness of eq (47) is \
                    ill-conditioned (it can be negative); run with `--yaw-sine` for ψd = 0.2 sin 0.5t.\n\n";
     }
     report += &format!("## {dt_text}\n\n");
-    report += &paper_tables(&runs, "continuous", &dt_text);
+    write_paper_tables(&mut report, &runs, "continuous", &dt_text)?;
     report += &format!("## {ts_text}\n\n");
-    report += &paper_tables(&runs, "sampled", &ts_text);
+    write_paper_tables(&mut report, &runs, "sampled", &ts_text)?;
     report += "## Claims\n\n";
-    report += &claims_text(&claims);
-    report += &all_runs_table(&runs);
+    write_claims(&mut report, &claims)?;
+    write_all_runs_table(&mut report, &runs)?;
     let report_path = opts.out.join("report.md");
     write_bytes_atomically(&report_path, report.as_bytes())?;
     files.push(report_path);

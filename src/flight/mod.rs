@@ -42,8 +42,11 @@ pub enum Action {
         position: V3,
         yaw: Option<f64>,
     },
-    /// Hold the current position (loiter / position mode).
+    /// Hold the current position (loiter).
     Hold,
+    /// Hold the current position in position mode (PX4 POSCTL, ArduCopter POSHOLD): flown as
+    /// a hold, shown as position mode.
+    PositionHold,
     /// Follow a trajectory; its time starts when the action is applied (or at t = 0).
     Follow {
         trajectory: Trajectory,
@@ -183,6 +186,8 @@ pub struct Flight {
     pub home: V3,
     /// The mode shown while disarmed (what the next take-off enters).
     pub selected: Mode,
+    /// How a hold shows: [`Mode::Hold`], or [`Mode::Position`] when position mode asked for it.
+    hold_as: Mode,
     /// Time the current climb or descent started, and its start height.
     ramp: (f64, f64),
     /// When the landing vehicle was first seen on the ground (it disarms
@@ -205,6 +210,7 @@ impl Flight {
             limits,
             home: V3::zeros(),
             selected: Mode::Hold,
+            hold_as: Mode::Hold,
             ramp: (0.0, 0.0),
             touchdown: None,
             now: 0.0,
@@ -223,7 +229,8 @@ impl Flight {
             Phase::Takeoff { .. } if self.selected == Mode::Guided => Mode::Guided,
             Phase::Takeoff { .. } => Mode::Takeoff,
             Phase::Move { guided: true, .. } => Mode::Guided,
-            Phase::Hold { .. } | Phase::Move { .. } => Mode::Hold,
+            Phase::Hold { .. } => self.hold_as,
+            Phase::Move { .. } => Mode::Hold,
             Phase::Follow { .. } => Mode::Offboard,
             Phase::ReturnToLaunch { .. } => Mode::ReturnToLaunch,
             Phase::Land { .. } => Mode::Land,
@@ -265,36 +272,20 @@ impl Flight {
                 }
             }
             Action::Disarm => self.phase = Phase::Disarmed,
-            Action::Takeoff { altitude } => {
-                if !self.armed() {
-                    return Err("not armed");
-                }
-                if !(altitude.is_finite() && altitude > 0.0) {
-                    return Err("take-off altitude must be positive");
-                }
-                if let Phase::Takeoff { target, .. } = self.phase {
-                    if (target.z - (self.ramp.1 + altitude)).abs() < 1e-6 {
-                        return Ok(()); // a retry of the same take-off
-                    }
-                }
-                if self.flying() && !matches!(self.phase, Phase::Takeoff { .. }) {
-                    return Err("already flying");
-                }
-                self.ramp = (t, here.z);
-                self.phase = Phase::Takeoff { target: V3::new(here.x, here.y, here.z + altitude), yaw };
-            }
+            Action::Takeoff { altitude } => self.takeoff(altitude, t, m)?,
             Action::Goto { .. }
             | Action::Reposition { .. }
             | Action::Follow { .. }
             | Action::Hold
+            | Action::PositionHold
             | Action::ReturnToLaunch
                 if !self.armed() =>
             {
-                if matches!(action, Action::Hold) {
-                    self.selected = Mode::Hold;
-                    return Ok(());
-                }
-                return Err("not armed");
+                return match action {
+                    Action::Hold => self.select(Mode::Hold),
+                    Action::PositionHold => self.select(Mode::Position),
+                    _ => Err("not armed"),
+                };
             }
             Action::Goto { .. } | Action::Reposition { .. } | Action::Follow { .. } | Action::ReturnToLaunch
                 if matches!(self.phase, Phase::Idle) && here.z < 0.5 =>
@@ -302,17 +293,20 @@ impl Flight {
                 return Err("on the ground: take off first");
             }
             Action::Hold if matches!(self.phase, Phase::Idle) => self.selected = Mode::Hold,
-            Action::Goto { position, yaw } => self.phase = Phase::Hold { target: position, yaw },
+            Action::PositionHold if matches!(self.phase, Phase::Idle) => self.selected = Mode::Position,
+            Action::Goto { position, yaw } => self.hold(position, yaw),
             Action::Reposition { position, yaw: y } => {
                 let from = self.reference_point(m);
                 let guided =
                     matches!(self.phase, Phase::Offboard { guided: true, .. } | Phase::Move { guided: true, .. });
                 self.phase = Phase::Move { path: self.path_to(from, position, t), yaw: y.unwrap_or(yaw), guided };
             }
-            Action::Hold => {
-                self.selected = Mode::Hold;
+            Action::Hold | Action::PositionHold => {
+                let mode = if matches!(action, Action::Hold) { Mode::Hold } else { Mode::Position };
+                self.selected = mode;
                 let target = if let Phase::Hold { target, .. } = self.phase { target } else { here };
-                self.phase = Phase::Hold { target, yaw };
+                self.hold(target, yaw);
+                self.hold_as = mode;
             }
             Action::Follow { trajectory, start_now } => {
                 self.phase = Phase::Follow { trajectory, t0: if start_now { t } else { 0.0 } }
@@ -326,42 +320,13 @@ impl Flight {
                     self.phase = Phase::Land { x: here.x, y: here.y, yaw };
                 }
             }
-            Action::ReturnToLaunch => {
-                if !matches!(self.phase, Phase::ReturnToLaunch { .. }) {
-                    let from = self.reference_point(m);
-                    let z = from.z.max(self.home.z + self.limits.rtl_altitude);
-                    let path = self.path_to(from, V3::new(from.x, from.y, z), t);
-                    self.phase = Phase::ReturnToLaunch { leg: RtlLeg::Climb, path, yaw };
-                }
-            }
+            Action::ReturnToLaunch => self.return_to_launch(t, m),
             Action::Offboard { guided } => {
-                if !self.armed() || (matches!(self.phase, Phase::Idle) && here.z < 0.5) {
-                    self.selected = if guided { Mode::Guided } else { Mode::Offboard };
+                if self.offboard(guided, t, m)? {
                     return Ok(());
                 }
-                let fresh = self.pending_setpoint.is_some_and(|(_, ts)| t - ts <= 0.5);
-                if let Phase::Offboard { guided: g, .. } = &mut self.phase {
-                    *g = guided;
-                    return Ok(());
-                }
-                if !guided && !fresh {
-                    return Err("no offboard set point received");
-                }
-                let hold = Some(self.reference_point(m));
-                self.phase = Phase::Offboard { setpoint: None, last: t, guided, hold, yaw };
             }
-            Action::Setpoint(sp) => match &mut self.phase {
-                Phase::Offboard { setpoint, last, hold, .. } => {
-                    *setpoint = Some(sp);
-                    *last = t;
-                    *hold = None;
-                }
-                // Set points may stream before the switch (MAVSDK sends the first one with the
-                // mode change): remember it in a dormant offboard state when flying.
-                _ => {
-                    self.pending_setpoint = Some((sp, t));
-                }
-            },
+            Action::Setpoint(sp) => self.setpoint(sp, t),
             Action::ChangeSpeed(v) => {
                 if !(v.is_finite() && v > 0.0) {
                     return Err("speed must be positive");
@@ -369,6 +334,90 @@ impl Flight {
                 self.limits.cruise_speed = v;
             }
         }
+        self.adopt_pending_setpoint(t);
+        Ok(())
+    }
+
+    /// Selects the mode to show (and to enter on the next take-off) while not flying.
+    fn select(&mut self, mode: Mode) -> Result<(), &'static str> {
+        self.selected = mode;
+        Ok(())
+    }
+
+    /// Holds `target`: a plain hold (loiter) unless position mode asks otherwise.
+    fn hold(&mut self, target: V3, yaw: f64) {
+        self.phase = Phase::Hold { target, yaw };
+        self.hold_as = Mode::Hold;
+    }
+
+    /// A take-off of `altitude` above the current point (a retry of the same one is fine).
+    fn takeoff(&mut self, altitude: f64, t: f64, m: &Measurement) -> Result<(), &'static str> {
+        if !self.armed() {
+            return Err("not armed");
+        }
+        if !(altitude.is_finite() && altitude > 0.0) {
+            return Err("take-off altitude must be positive");
+        }
+        if let Phase::Takeoff { target, .. } = self.phase {
+            if (target.z - (self.ramp.1 + altitude)).abs() < 1e-6 {
+                return Ok(()); // a retry of the same take-off
+            }
+        }
+        if self.flying() && !matches!(self.phase, Phase::Takeoff { .. }) {
+            return Err("already flying");
+        }
+        let here = m.position;
+        self.ramp = (t, here.z);
+        self.phase = Phase::Takeoff { target: V3::new(here.x, here.y, here.z + altitude), yaw: m.euler.z };
+        Ok(())
+    }
+
+    /// Climb to the return altitude first (a return already under way goes on).
+    fn return_to_launch(&mut self, t: f64, m: &Measurement) {
+        if !matches!(self.phase, Phase::ReturnToLaunch { .. }) {
+            let from = self.reference_point(m);
+            let z = from.z.max(self.home.z + self.limits.rtl_altitude);
+            let path = self.path_to(from, V3::new(from.x, from.y, z), t);
+            self.phase = Phase::ReturnToLaunch { leg: RtlLeg::Climb, path, yaw: m.euler.z };
+        }
+    }
+
+    /// Enters offboard (or GUIDED). `Ok(true)` when done with nothing more to check (only the
+    /// mode to show was selected, or offboard was already on).
+    fn offboard(&mut self, guided: bool, t: f64, m: &Measurement) -> Result<bool, &'static str> {
+        if !self.armed() || (matches!(self.phase, Phase::Idle) && m.position.z < 0.5) {
+            self.selected = if guided { Mode::Guided } else { Mode::Offboard };
+            return Ok(true);
+        }
+        let fresh = self.pending_setpoint.is_some_and(|(_, ts)| t - ts <= 0.5);
+        if let Phase::Offboard { guided: g, .. } = &mut self.phase {
+            *g = guided;
+            return Ok(true);
+        }
+        if !guided && !fresh {
+            return Err("no offboard set point received");
+        }
+        let hold = Some(self.reference_point(m));
+        self.phase = Phase::Offboard { setpoint: None, last: t, guided, hold, yaw: m.euler.z };
+        Ok(false)
+    }
+
+    /// A new external set point: flown in offboard, otherwise kept for the next switch.
+    fn setpoint(&mut self, sp: Setpoint, t: f64) {
+        match &mut self.phase {
+            Phase::Offboard { setpoint, last, hold, .. } => {
+                *setpoint = Some(sp);
+                *last = t;
+                *hold = None;
+            }
+            // Set points may stream before the switch (MAVSDK sends the first one with the
+            // mode change): remember it in a dormant offboard state when flying.
+            _ => self.pending_setpoint = Some((sp, t)),
+        }
+    }
+
+    /// An offboard phase without a set point takes one that arrived just before the switch.
+    fn adopt_pending_setpoint(&mut self, t: f64) {
         if let (Phase::Offboard { setpoint, last, hold, .. }, Some((sp, ts))) = (&mut self.phase, self.pending_setpoint)
         {
             if setpoint.is_none() && t - ts <= 0.5 {
@@ -377,7 +426,6 @@ impl Flight {
                 *hold = None;
             }
         }
-        Ok(())
     }
 
     /// The controllers' command at time `t`, advancing automatic phases.
@@ -391,11 +439,11 @@ impl Flight {
                 let z = z0 + self.limits.takeoff_speed * (t - t0);
                 if z >= target.z {
                     // ArduPilot takes off in GUIDED and stays there; PX4 goes to AUTO.LOITER.
-                    self.phase = if self.selected == Mode::Guided {
-                        Phase::Offboard { setpoint: None, last: t, guided: true, hold: Some(target), yaw }
+                    if self.selected == Mode::Guided {
+                        self.phase = Phase::Offboard { setpoint: None, last: t, guided: true, hold: Some(target), yaw };
                     } else {
-                        Phase::Hold { target, yaw }
-                    };
+                        self.hold(target, yaw);
+                    }
                     Command::Track(Reference::hold(target, yaw))
                 } else {
                     let mut r = Reference::hold(V3::new(target.x, target.y, z), yaw);
@@ -406,11 +454,12 @@ impl Flight {
             Phase::Hold { target, yaw } => Command::Track(Reference::hold(target, yaw)),
             Phase::Move { path, yaw, guided } => {
                 if path.done(t) {
-                    self.phase = if guided {
-                        Phase::Offboard { setpoint: None, last: t, guided: true, hold: Some(path.to), yaw }
+                    if guided {
+                        self.phase =
+                            Phase::Offboard { setpoint: None, last: t, guided: true, hold: Some(path.to), yaw };
                     } else {
-                        Phase::Hold { target: path.to, yaw }
-                    };
+                        self.hold(path.to, yaw);
+                    }
                 }
                 Command::Track(path.at(t, yaw))
             }

@@ -17,7 +17,9 @@
 //! time = 30.0
 //! action = "land"
 //! ```
-//! `action = "helix"` follows the paper's helix (control.md 8.4) from t = 0 of the simulation.
+//! `action = "helix"` follows the study's helix from t = 0 of the simulation: x = R cos ωt,
+//! y = R sin ωt, z = z0 + v_z t with R = 1 m, ω = 0.5 rad/s, z0 = 1 m, v_z = 0.2 m/s (the paper
+//! never states η1d; its Figure 8 shows a 3-D path).
 
 use super::Action;
 use crate::control::trajectory::Trajectory;

@@ -89,12 +89,18 @@ impl Personality {
                 (4, 6) => Set(Mode::Land),
                 (4, 5) => Set(Mode::ReturnToLaunch),
                 (6, _) => Set(Mode::Offboard),
-                (3, _) | (2, _) => Set(Mode::Position),
+                // POSCTL without sticks holds the position. ALTCTL (2) would hold only the
+                // altitude: not flown.
+                (3, _) => Set(Mode::Position),
                 _ => Unsupported,
             },
             Personality::ArduPilot => match main_or_number {
                 4 => Set(Mode::Guided),
-                5 | 17 | 16 | 2 => Set(Mode::Hold), // LOITER, BRAKE, POSHOLD, ALT_HOLD
+                // BRAKE is flown and shown as LOITER: MAVSDK 4.1 sends BRAKE for hold() but
+                // decodes only LOITER as Hold. ALT_HOLD (2) would hold only the altitude.
+                5 | 17 => Set(Mode::Hold),
+                16 => Set(Mode::Position), // POSHOLD
+
                 6 | 21 | 27 => Set(Mode::ReturnToLaunch),
                 9 => Set(Mode::Land),
                 _ => Unsupported,

@@ -57,6 +57,7 @@ pub fn load(store: &mut ParamStore, path: &Path) -> Result<usize, ParamsFileErro
 }
 
 /// The whole store in QGC format, preceded by `header` lines (each written as a `#` comment).
+#[allow(clippy::let_underscore_must_use)] // `writeln!` to a String cannot fail
 pub fn to_string(store: &ParamStore, header: &[&str], sysid: u8, compid: u8) -> String {
     let mut s = String::new();
     for h in header {

@@ -24,7 +24,9 @@ pub fn repo() -> &'static Path {
 /// A fresh scratch directory for one test.
 pub fn scratch(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("autopilot-test-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
+    if d.exists() {
+        std::fs::remove_dir_all(&d).unwrap();
+    }
     std::fs::create_dir_all(&d).unwrap();
     d
 }
@@ -50,6 +52,8 @@ pub fn run_sim_in(dir: &Path, limit: Duration, args: &[&str]) -> (String, String
         if start.elapsed() > limit {
             terminate(&child);
             std::thread::sleep(Duration::from_secs(3));
+            // It may have exited after the SIGTERM: the panic below is the point.
+            #[allow(clippy::let_underscore_must_use)]
             let _ = child.kill();
             panic!(
                 "autopilot sim {args:?} did not finish within {limit:?}: {}",

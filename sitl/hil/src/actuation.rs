@@ -71,7 +71,12 @@ impl Actuation {
             }
         }
         let mode = if self.armed() { MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED } else { MavModeFlag::empty() };
-        HIL_ACTUATOR_CONTROLS_DATA { time_usec, flags: HilActuatorControlsFlags::from_bits_retain(flags), controls, mode }
+        HIL_ACTUATOR_CONTROLS_DATA {
+            time_usec,
+            flags: HilActuatorControlsFlags::from_bits_retain(flags),
+            controls,
+            mode,
+        }
     }
 
     /// What `msg` commands. Disarmed is [`Actuation::Off`] whatever the controls say.

@@ -95,7 +95,10 @@ fn candidate(bytes: &[u8]) -> Option<(usize, RawFrame<'_>)> {
                 return None;
             }
             let header = MavHeader { system_id, component_id, sequence: frame[4] };
-            Some((frame_len, RawFrame { version: MavlinkVersion::V2, header, message_id, payload: &frame[payload_at..crc_at] }))
+            Some((
+                frame_len,
+                RawFrame { version: MavlinkVersion::V2, header, message_id, payload: &frame[payload_at..crc_at] },
+            ))
         }
         MAV_STX => {
             let len = usize::from(b(consts::PAYLOAD_LEN_OFFSET)?);
@@ -108,7 +111,10 @@ fn candidate(bytes: &[u8]) -> Option<(usize, RawFrame<'_>)> {
                 return None;
             }
             let header = MavHeader { system_id: u32::from(frame[3]), component_id: frame[4], sequence: frame[2] };
-            Some((frame.len(), RawFrame { version: MavlinkVersion::V1, header, message_id, payload: &frame[payload_at..crc_at] }))
+            Some((
+                frame.len(),
+                RawFrame { version: MavlinkVersion::V1, header, message_id, payload: &frame[payload_at..crc_at] },
+            ))
         }
         _ => None,
     }
@@ -143,7 +149,13 @@ mod tests {
     fn messages(x: f32, k: u8) -> Vec<MavMessage> {
         vec![
             MavMessage::HEARTBEAT(HEARTBEAT_DATA { custom_mode: u32::from(k), ..Default::default() }),
-            MavMessage::HIL_SENSOR(HIL_SENSOR_DATA { time_usec: u64::from(k) * 1000, xacc: x, zgyro: -x, id: k, ..Default::default() }),
+            MavMessage::HIL_SENSOR(HIL_SENSOR_DATA {
+                time_usec: u64::from(k) * 1000,
+                xacc: x,
+                zgyro: -x,
+                id: k,
+                ..Default::default()
+            }),
             MavMessage::ODOMETRY(ODOMETRY_DATA { x, pose_covariance: [f32::NAN; 21], ..Default::default() }),
             MavMessage::HIL_ACTUATOR_CONTROLS(HIL_ACTUATOR_CONTROLS_DATA { controls: [x; 16], ..Default::default() }),
             MavMessage::STATUSTEXT(STATUSTEXT_DATA { text: "hello".into(), ..Default::default() }),

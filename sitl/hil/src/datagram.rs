@@ -162,10 +162,17 @@ impl StreamParser {
         loop {
             match self.reader.read_any_raw_message::<MavMessage>() {
                 Ok(raw) => {
-                    let header =
-                        MavHeader { system_id: raw.system_id(), component_id: raw.component_id(), sequence: raw.sequence() };
-                    let frame =
-                        RawFrame { version: raw.version(), header, message_id: raw.message_id(), payload: raw.payload() };
+                    let header = MavHeader {
+                        system_id: raw.system_id(),
+                        component_id: raw.component_id(),
+                        sequence: raw.sequence(),
+                    };
+                    let frame = RawFrame {
+                        version: raw.version(),
+                        header,
+                        message_id: raw.message_id(),
+                        payload: raw.payload(),
+                    };
                     on_frame(decode(&frame));
                 }
                 Err(MessageReadError::Parse(_)) => on_frame(Decoded::Rejected),

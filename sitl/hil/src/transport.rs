@@ -83,7 +83,7 @@ impl SpinWait {
             return SPIN_BUDGET;
         }
         self.blocked = self.blocked.wrapping_add(1);
-        if peer_fast && self.blocked % PROBE_EVERY == 0 {
+        if peer_fast && self.blocked.is_multiple_of(PROBE_EVERY) {
             SPIN_BUDGET
         } else {
             Duration::ZERO
@@ -93,7 +93,7 @@ impl SpinWait {
     /// Records whether a spin found the peer's datagram. A hit of a probe resumes spinning.
     pub fn record(&mut self, hit: bool) {
         if hit {
-            self.score = (self.score + 1).max(SPIN_THRESHOLD).min(MAX_SCORE);
+            self.score = (self.score + 1).clamp(SPIN_THRESHOLD, MAX_SCORE);
             self.blocked = 0;
         } else {
             self.score = self.score.saturating_sub(MISS_COST);
@@ -117,7 +117,7 @@ impl SpinWait {
             tries = tries.wrapping_add(1);
             // A poll is a system call (~0.5 µs); reading the clock after every one of them
             // would cost as much again.
-            if yielding || tries % CLOCK_EVERY == 0 {
+            if yielding || tries.is_multiple_of(CLOCK_EVERY) {
                 let waited = start.elapsed();
                 if waited >= budget {
                     self.record(false);
@@ -186,10 +186,7 @@ impl Waker {
 /// The result of a non-blocking receive: `ConnectionRefused` (an ICMP error of an earlier
 /// send, e.g. to a plant that is not up yet) and `WouldBlock` are "nothing yet".
 fn nothing_yet(e: &io::Error) -> bool {
-    matches!(
-        e.kind(),
-        io::ErrorKind::WouldBlock | io::ErrorKind::Interrupted | io::ErrorKind::ConnectionRefused
-    )
+    matches!(e.kind(), io::ErrorKind::WouldBlock | io::ErrorKind::Interrupted | io::ErrorKind::ConnectionRefused)
 }
 
 /// One end of a lockstep link: a non-blocking UDP socket that waits for the peer with
@@ -380,9 +377,7 @@ fn send_batch_fd(fd: std::os::fd::RawFd, datagrams: &[&[u8]], peer: SocketAddr) 
     while sent < datagrams.len() {
         // SAFETY: `hdrs[sent..n]` point into `iov`, `addr` and `datagrams`, which outlive the
         // call; the kernel only reads them (and writes `msg_len`).
-        let r = unsafe {
-            libc::sendmmsg(fd, hdrs[sent..].as_mut_ptr(), (datagrams.len() - sent) as libc::c_uint, 0)
-        };
+        let r = unsafe { libc::sendmmsg(fd, hdrs[sent..].as_mut_ptr(), (datagrams.len() - sent) as libc::c_uint, 0) };
         if r < 0 {
             let e = io::Error::last_os_error();
             if e.kind() == io::ErrorKind::Interrupted {

@@ -6,7 +6,8 @@ use serde::{Deserialize, Serialize};
 /// w2(t)·1 = scale · (a_p sin(ωt + φ_p), a_q sin(ωt + φ_q), a_r sin(ωt + φ_r)), rad/s².
 ///
 /// The defaults are the paper's (§IV): (0.1 sin t, 0.4 cos t, 0.2 sin t). Scenario 2 uses
-/// `scale = 1.5`. It is an angular acceleration added to ν̇2, not a torque (control.md 1.5).
+/// `scale = 1.5`. It is an angular acceleration added to ν̇2, not a torque: in the linear form (4),
+/// ν̇2 = w1 ⊙ f(ν2) + w2(t) + w3 ⊙ τ, it enters without the factor w3 = I_M⁻¹.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Disturbance {

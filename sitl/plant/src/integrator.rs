@@ -1,4 +1,5 @@
-//! Classical fixed-step fourth-order Runge-Kutta (control.md 8.1).
+//! Classical fixed-step fourth-order Runge-Kutta. Fixed steps rather than an adaptive RK45: the
+//! sgn and sat terms of the controllers would make an adaptive step control chatter.
 
 /// A state that RK4 can advance: it only needs `x + h * dx`.
 pub trait OdeState: Copy {

@@ -1,4 +1,5 @@
-//! Frame transformations J1 and J2 of eq (1), with the corrections of control.md 1.2-1.3.
+//! Frame transformations J1 and J2 of eq (1), with two misprints of the paper corrected: the
+//! (3,3) entry of J1 and the third row of J2 (see [`EulerTrig::j1`] and [`EulerTrig::euler_rates`]).
 
 use nalgebra::{Matrix3, Vector3};
 
@@ -22,8 +23,9 @@ impl EulerTrig {
         Self { s_phi, c_phi, s_theta, c_theta, s_psi, c_psi }
     }
 
-    /// J1(η2) = Rz(ψ) Ry(θ) Rx(φ), body to inertial. The (3,3) entry is cφ cθ (the paper prints
-    /// cφ cφ cθ, a typo: control.md 1.2).
+    /// J1(η2) = Rz(ψ) Ry(θ) Rx(φ), body to inertial. The (3,3) entry is cφ cθ; the paper prints
+    /// cφ cφ cθ, a typo: only cφ cθ gives unit-norm rows (the paper's own J1ᵀ = J1⁻¹), and it is
+    /// the coefficient of (U3 + g + k_t/m ż) in eqs (12) and (18).
     pub fn j1(&self) -> Matrix3<f64> {
         let Self { s_phi: sf, c_phi: cf, s_theta: st, c_theta: ct, s_psi: sp, c_psi: cp } = *self;
         Matrix3::new(
@@ -47,7 +49,9 @@ impl EulerTrig {
         Vector3::new(cf * st * cp + sf * sp, cf * st * sp - sf * cp, cf * ct)
     }
 
-    /// η̇2 = J2(η2) ν2 (eq 1), with the third row (0, sφ/cθ, cφ/cθ) (control.md 1.3).
+    /// η̇2 = J2(η2) ν2 (eq 1), with the third row (0, sφ/cθ, cφ/cθ). The paper prints
+    /// (0, cφ/cθ, cφ/cθ), a typo: it gives J2(0) ≠ I (ψ̇ = q + r at level attitude) and makes J2
+    /// singular at φ = −45°; the corrected row is the standard ψ̇ = (q sφ + r cφ)/cθ.
     #[inline]
     pub fn euler_rates(&self, body_rates: &Vector3<f64>) -> Vector3<f64> {
         let Self { s_phi: sf, c_phi: cf, s_theta: st, c_theta: ct, .. } = *self;
@@ -72,7 +76,7 @@ impl EulerTrig {
     }
 }
 
-/// Keeps |cos θ| away from zero (control.md 1.3: guard |cos θ| > 1e-6).
+/// Keeps |cos θ| ≥ 1e-6, away from the J2 singularity at θ = ±90°.
 #[inline]
 fn guard_cos(c: f64) -> f64 {
     const MIN: f64 = 1e-6;

@@ -1,7 +1,8 @@
 //! The plant: rigid body + actuators + scenario, advanced by fixed-step RK4.
 //!
 //! Events (inertia switches, ground contact) happen only on step boundaries: the step counter
-//! k gives t_k = k·dt exactly, and the inertia regime is frozen within a step (control.md 8.3).
+//! k gives t_k = k·dt exactly, and the inertia regime is frozen within a step, so the switch at
+//! t = 4 s lands on a step boundary instead of inside an RK4 stage.
 
 use crate::disturbance::CompiledDisturbance;
 use crate::dynamics::RigidBody;

@@ -5,7 +5,7 @@ use nalgebra::{Vector3, Vector4};
 
 /// Plant state of eqs (1)-(4): η1, η̇1, η2, ν2, plus the four rotor thrusts of the rotor model.
 ///
-/// Integrated directly in the inertial frame (control.md 1.1): ν1 is not needed.
+/// Integrated directly in the inertial frame, as eq (2) is written: the body velocity ν1 is not needed.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PlantState {
     /// η1 = (x, y, z), m, inertial North-West-Up.

@@ -1,4 +1,7 @@
-//! Adaptive sliding-mode baseline (control.md 6; the paper's reference [10] is not in the text).
+//! Adaptive sliding-mode baseline. The paper's reference \[10\] is not in its text, so this is the
+//! standard adaptive-switching-gain SMC, per axis on the same rate-tracking problem and with the
+//! same interface as ECAA and the new scheme (ν2d in, τ out): nominal parameters, adaptive
+//! switching gain.
 //!
 //! ```text
 //! s = e = ν − ν2d

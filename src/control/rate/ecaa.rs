@@ -7,8 +7,9 @@
 //! ν̂̇  = −K1 (ν̂ − ν2d)                           (23)
 //! ŵ1̇ = Γ1 f ν̃,  ŵ2̇ = Γ2 ν̃,  ŵ3̇ = Γ3 ν̃ s         (27)
 //! ```
-//! ŵ3 estimates the inertia w3⁻¹ = I_M; the third line of (27) is read with diagonal matrices
-//! (control.md 1.8, 3.3).
+//! ŵ3 estimates the inertia w3⁻¹ = I_M. The third line of (27) prints "Γ3 ν̃2 (...)"; it is read
+//! as Γ3 diag(ν̃2) (...) so that the update is diagonal, axis by axis, as above. Each line of (27)
+//! cancels its cross term in V̇ of (28).
 
 use super::{gyroscopic, Chi, Estimates, RateInput, RateLaw, RateState, V3};
 
@@ -17,7 +18,8 @@ use super::{gyroscopic, Chi, Estimates, RateInput, RateLaw, RateState, V3};
 pub struct Ecaa {
     pub k1: V3,
     pub k2: V3,
-    /// Γ1, Γ2, Γ3 (paper eq 45 prints them as Λ: control.md 5).
+    /// Γ1, Γ2, Γ3. Eq (45) prints them as Λ, but its sentence ties them to (26)/(27), whose
+    /// gains are Γ: we follow the sentence.
     pub gamma1: V3,
     pub gamma2: V3,
     pub gamma3: V3,

@@ -3,8 +3,8 @@
 //! Every law is written twice from the same formulas: [`RateLaw::evaluate`] gives τ and the
 //! time derivative of the law's state for a continuous-time simulation (RK4 on the joint
 //! plant + controller state), and [`RateLaw::sample`] advances the state by one sample of a
-//! sampled-data controller (exact reference-model discretization, forward-Euler adaptation,
-//! control.md 8.2).
+//! sampled-data controller, as the autopilot runs it: τ is held between samples, the reference
+//! model is discretized exactly and the adaptive laws use forward Euler.
 
 pub mod asmc;
 pub mod ecaa;
@@ -78,7 +78,9 @@ pub struct Estimates {
     pub w3: V3,
 }
 
-/// The robust term χ(ν̃2): sgn with sgn(0) = 0, or a saturation sat(ν̃/ε) (control.md 8.3).
+/// The robust term χ(ν̃2): sgn with sgn(0) = 0, or a saturation sat(ν̃/ε). With the paper's tiny
+/// K2 (≤ 4e-4 rad/s²) the boundary layer changes nothing; it matters for the ASMC, whose switching
+/// gain is about 1 rad/s².
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub enum Chi {
     #[default]
@@ -138,7 +140,8 @@ pub trait RateLaw {
     }
 }
 
-/// Exact discretization of ν̂̇ = −K1 (ν̂ − ν2d) with ν2d held: ν̂[k+1] = ν2d + e^{−K1 Ts}(ν̂[k] − ν2d).
+/// Exact discretization of ν̂̇ = −K1 (ν̂ − ν2d) with ν2d held:
+/// `ν̂[k+1] = ν2d + e^{−K1 Ts}(ν̂[k] − ν2d)`.
 #[inline]
 pub(crate) fn reference_model_sample(k1: &V3, nu_hat: &V3, command: &V3, ts: f64) -> V3 {
     command + (nu_hat - command).component_mul(&k1.map(|k| (-k * ts).exp()))
@@ -154,7 +157,8 @@ pub enum RateKind {
     Ecaa,
     /// The paper's new scheme, Theorem 3.2.
     NewScheme,
-    /// Adaptive sliding-mode baseline (control.md 6).
+    /// Adaptive sliding-mode baseline: the paper's reference \[10\] is not in the text, so this is
+    /// the standard adaptive-switching-gain SMC on the same rate-tracking problem.
     Asmc,
 }
 

@@ -1,4 +1,4 @@
-//! The paper's new adaptive scheme, Theorem 3.2 (eqs 32-35), per axis (control.md 4).
+//! The paper's new adaptive scheme, Theorem 3.2 (eqs 32-35), per axis.
 //!
 //! ```text
 //! ρ1 = −Λ1 f ν,  ρ2 = −Λ2 ν                                   (35)
@@ -15,7 +15,8 @@
 use super::{gyroscopic, Chi, Estimates, RateInput, RateLaw, RateState, V3};
 use nalgebra::Matrix3;
 
-/// Which ∂ρ3/∂ν2 the update law (34) uses (control.md 4.4).
+/// Which ∂ρ3/∂ν2 the update law (34) uses. ν̇2 is not measured, so (34) multiplies every ∂ρ/∂ν
+/// by the known part κ = −K1 e − K2 χ of ν̇2 only; the variants differ in ∂ρ3/∂ν2 alone.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Drho3 {
     /// −Λ3 S, with S frozen: what makes the paper's (43) close.
@@ -32,7 +33,8 @@ pub enum Drho3 {
 pub struct NewScheme {
     pub k1: V3,
     pub k2: V3,
-    /// Λ1, Λ2, Λ3 (paper eq 46 prints them as Γ: control.md 5).
+    /// Λ1, Λ2, Λ3. Eq (46) prints them as Γ, but its sentence ties them to (33)/(34), whose
+    /// gains are Λ: we follow the sentence.
     pub lambda1: V3,
     pub lambda2: V3,
     pub lambda3: V3,
@@ -40,7 +42,8 @@ pub struct NewScheme {
     pub inertia_guess: V3,
     pub chi: Chi,
     pub drho3: Drho3,
-    /// Optional safeguard: θ̂3 ≥ floor in the torque only (control.md 4.7; off in the paper).
+    /// Optional safeguard: θ̂3 ≥ floor in the torque only (off in the paper). θ̂3 = ŵ3 + Λ3 ν S
+    /// turns negative when ν S < 0 and Λ3 |ν S| > ŵ3, which reverses the torque.
     pub w3_floor: Option<f64>,
 }
 
@@ -151,7 +154,9 @@ impl NewScheme {
 }
 
 impl RateLaw for NewScheme {
-    /// The consistent initialization of control.md 4.5: θ̂1(0) = 0, θ̂2(0) = 0, θ̂3(0) = I_guess.
+    /// The consistent initialization ŵ1(0) = ρ1, ŵ2(0) = ρ2, ŵ3(0) = I_guess + ρ3, so that
+    /// θ̂1(0) = 0, θ̂2(0) = 0, θ̂3(0) = I_guess like ECAA; otherwise ŵ(0) = 0 would start with a
+    /// spurious θ̂2(0) = Λ2 ν2(0).
     fn initial_state(&self, input: &RateInput) -> RateState {
         let mut st = RateState { nu_hat: input.rates, ..Default::default() };
         let zero = V3::zeros();

@@ -22,9 +22,9 @@ use super::outbox::{Dest, Effect, Frame, Outbox, Outgoing, PendingAck, Route};
 use super::{modes, params, refuse, GroundStation, Sender};
 use crate::control::V3;
 use crate::flight::Action;
+use crate::link::telemetry::builders;
 use crate::params::{Param, DEFINITIONS};
 use crate::pilot::Pilot;
-use crate::link::telemetry::builders;
 use hil::frames::flip_yz;
 use hil::geo::Geodetic;
 use mavlink::dialects::common::{
@@ -156,7 +156,7 @@ fn dispatch(ctx: &mut Ctx, cmd: &Command) -> Ack {
     let p = &cmd.p;
     Ack::Now(match cmd.id {
         C::MAV_CMD_COMPONENT_ARM_DISARM => arm_disarm(ctx, p),
-        C::MAV_CMD_NAV_TAKEOFF => takeoff(ctx, p),
+        C::MAV_CMD_NAV_TAKEOFF => takeoff(ctx, cmd),
         C::MAV_CMD_NAV_LAND => ctx.run(&Action::Land),
         C::MAV_CMD_NAV_RETURN_TO_LAUNCH => ctx.run(&Action::ReturnToLaunch),
         C::MAV_CMD_NAV_LOITER_UNLIM => ctx.run(&Action::Hold),
@@ -182,6 +182,10 @@ fn here(pilot: &Pilot) -> V3 {
 /// MAV_CMD_COMPONENT_ARM_DISARM: param1 1 arms, 0 disarms; param2 21196 forces. Arming needs
 /// a state estimate, disarming in the air the force code.
 pub fn arm_disarm(ctx: &mut Ctx, p: &[f32; 7]) -> MavResult {
+    if !p[0].is_finite() {
+        ctx.refuse("ARM_DISARM: param1 must be 1 (arm) or 0 (disarm)");
+        return MavResult::MAV_RESULT_DENIED;
+    }
     let force = p[1] == FORCE_ARM_DISARM;
     if p[0] >= 0.5 {
         if !force && !ctx.pilot.has_state() {
@@ -198,17 +202,44 @@ pub fn arm_disarm(ctx: &mut Ctx, p: &[f32; 7]) -> MavResult {
     }
 }
 
-/// MAV_CMD_NAV_TAKEOFF: param7 is the altitude, NaN for MIS_TAKEOFF_ALT. PX4 clients send it
-/// AMSL, pymavlink and ArduPilot scripts relative to home: above home's altitude it is read as
-/// AMSL, otherwise as relative.
-pub fn takeoff(ctx: &mut Ctx, p: &[f32; 7]) -> MavResult {
+/// How a global altitude is to be read.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum AltitudeRef {
+    /// Above mean sea level (MAV_FRAME_GLOBAL, GLOBAL_INT).
+    Amsl,
+    /// Above home (MAV_FRAME_GLOBAL_RELATIVE_ALT(_INT); terrain frames are taken as such too).
+    Home,
+    /// Not said (COMMAND_LONG, other frames).
+    Unknown,
+}
+
+fn altitude_ref(frame: MavFrame) -> AltitudeRef {
+    use MavFrame as F;
+    match frame {
+        F::MAV_FRAME_GLOBAL | F::MAV_FRAME_GLOBAL_INT => AltitudeRef::Amsl,
+        F::MAV_FRAME_GLOBAL_RELATIVE_ALT
+        | F::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
+        | F::MAV_FRAME_GLOBAL_TERRAIN_ALT
+        | F::MAV_FRAME_GLOBAL_TERRAIN_ALT_INT => AltitudeRef::Home,
+        _ => AltitudeRef::Unknown,
+    }
+}
+
+/// MAV_CMD_NAV_TAKEOFF: param7 is the altitude, NaN for MIS_TAKEOFF_ALT. COMMAND_INT's frame
+/// says how to read it. Without a frame (COMMAND_LONG) PX4 clients send it AMSL and
+/// pymavlink and ArduPilot scripts relative to home: above home's altitude it is read as AMSL,
+/// otherwise as relative.
+pub fn takeoff(ctx: &mut Ctx, cmd: &Command) -> MavResult {
+    let p = &cmd.p;
     let home_alt = ctx.gs.home.alt;
+    let reference = cmd.int.map_or(AltitudeRef::Unknown, |i| altitude_ref(i.frame));
     let altitude = if p[6].is_finite() {
         let z = f64::from(p[6]);
-        if z > home_alt {
-            z - home_alt
-        } else {
-            z
+        match reference {
+            AltitudeRef::Amsl => z - home_alt,
+            AltitudeRef::Home => z,
+            AltitudeRef::Unknown if z > home_alt => z - home_alt,
+            AltitudeRef::Unknown => z,
         }
     } else {
         ctx.pilot.params().get(Param::MIS_TAKEOFF_ALT)
@@ -231,30 +262,38 @@ pub fn do_set_mode(ctx: &mut Ctx, p: &[f32; 7]) -> MavResult {
     modes::set_mode(ctx.gs, ctx.pilot, request, ctx.out)
 }
 
+/// MAVLink's "no value" for an integer coordinate of COMMAND_INT.
+const UNSET_INT: i32 = i32::MAX;
+
 /// MAV_CMD_DO_REPOSITION: fly to lat/lon/alt (COMMAND_INT: degE7 in x/y; COMMAND_LONG:
 /// degrees in param5/6). Frames GLOBAL/GLOBAL_INT are AMSL, the RELATIVE_ALT ones above home.
-/// NaN (or 0, 0) lat/lon keeps the position, NaN alt the altitude; param1 is the speed
-/// (≤ 0 or NaN: unchanged), param4 the yaw in radians (NaN: keep).
+/// Unset lat/lon (NaN, INT32_MAX, or 0, 0 as ArduPilot-style clients send) keep the position,
+/// a NaN alt the altitude; param1 is the speed (≤ 0 or NaN: unchanged), param4 the yaw in
+/// radians (NaN: keep). A latitude or longitude out of range is DENIED.
 pub fn reposition(ctx: &mut Ctx, cmd: &Command) -> MavResult {
     let p = &cmd.p;
+    let degrees = |v: i32| if v == UNSET_INT { f64::NAN } else { f64::from(v) * 1e-7 };
     let (lat, lon, alt, frame) = match cmd.int {
-        Some(i) => (f64::from(i.x) * 1e-7, f64::from(i.y) * 1e-7, f64::from(i.z), i.frame),
+        Some(i) => (degrees(i.x), degrees(i.y), f64::from(i.z), i.frame),
         None => (f64::from(p[4]), f64::from(p[5]), f64::from(p[6]), MavFrame::MAV_FRAME_GLOBAL),
     };
-    let relative =
-        matches!(frame, MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT | MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT);
+    let has_position = lat.is_finite() && lon.is_finite() && (lat != 0.0 || lon != 0.0);
+    if has_position && (lat.abs() > 90.0 || lon.abs() > 180.0) {
+        ctx.refuse(&format!("DO_REPOSITION: lat {lat} / lon {lon} out of range"));
+        return MavResult::MAV_RESULT_DENIED;
+    }
     let current = ctx.pilot.last_measurement.unwrap_or_default();
     let home_alt = ctx.gs.home.alt;
-    let target = if lat.is_finite() && lon.is_finite() && (lat != 0.0 || lon != 0.0) {
-        let amsl = match (alt.is_finite(), relative) {
-            (true, true) => home_alt + alt,
-            (true, false) => alt,
-            (false, _) => home_alt + current.position.z,
-        };
-        let ned = ctx.gs.plane().to_ned(&Geodetic { lat, lon, alt: amsl });
+    let height = match (alt.is_finite(), altitude_ref(frame)) {
+        (false, _) => current.position.z,
+        (true, AltitudeRef::Home) => alt,
+        (true, _) => alt - home_alt,
+    };
+    let target = if has_position {
+        let ned = ctx.gs.plane().to_ned(&Geodetic { lat, lon, alt: home_alt + height });
         flip_yz(&V3::from(ned))
     } else {
-        current.position
+        V3::new(current.position.x, current.position.y, height)
     };
     if p[0].is_finite() && p[0] > 0.0 && ctx.pilot.apply(&Action::ChangeSpeed(f64::from(p[0]))).is_err() {
         ctx.refuse("DO_REPOSITION: speed refused");
@@ -289,7 +328,7 @@ pub fn request_message(ctx: &mut Ctx, p: &[f32; 7]) -> MavResult {
     let msg = if !p[0].is_finite() {
         None
     } else if id == PARAM_VALUE_DATA::ID {
-        let index = p[1].is_finite().then_some(p[1] as usize).filter(|i| *i < DEFINITIONS.len());
+        let index = (p[1].is_finite() && p[1] >= 0.0).then_some(p[1] as usize).filter(|i| *i < DEFINITIONS.len());
         index.and_then(Param::from_index).map(|param| params::value(ctx.gs.personality, ctx.pilot.params(), param))
     } else {
         builders::build(id, &ctx.gs.view(ctx.pilot))
@@ -313,8 +352,8 @@ pub fn preflight_storage(ctx: &mut Ctx, p: &[f32; 7]) -> Ack {
     let path = ctx.gs.params_file.clone();
     let ack = ctx.pending();
     let effect = match p[0] {
-        v if v == 1.0 => Effect::SaveParams { params, path, ack },
-        v if v == 0.0 => Effect::LoadParams { params, path, ack },
+        1.0 => Effect::SaveParams { params, path, ack },
+        0.0 => Effect::LoadParams { params, path, ack },
         _ => {
             ctx.refuse("PREFLIGHT_STORAGE: param1 must be 0 (read) or 1 (write)");
             return Ack::Now(MavResult::MAV_RESULT_UNSUPPORTED);

@@ -141,11 +141,14 @@ impl GroundStation {
                 let sp = setpoints::global(&s, &self.home, &self.plane);
                 self.setpoint(pilot, sp, true, &mut out);
             }
-            MavMessage::SET_ATTITUDE_TARGET(s) if s.target_system == 0 || s.target_system == self.system_id => {
+            MavMessage::SET_ATTITUDE_TARGET(s) if self.for_us(s.target_system, s.target_component) => {
                 let sp = setpoints::attitude(&s, pilot);
                 self.setpoint(pilot, sp, false, &mut out);
             }
-            MavMessage::PING(p) if p.target_system == 0 => {
+            // A PING to everyone is a request; one with a target is somebody's reply.
+            MavMessage::PING(p)
+                if p.target_system == 0 && (p.target_component == 0 || p.target_component == COMPONENT_ID) =>
+            {
                 let (target_system, target_component) = sender.target();
                 let reply = PING_DATA { time_usec: p.time_usec, seq: p.seq, target_system, target_component };
                 out.reply(sender.route, MavMessage::PING(reply));

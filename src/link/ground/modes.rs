@@ -12,7 +12,8 @@ use mavlink::dialects::common::MavResult;
 /// The action that enters `mode`.
 pub fn action_for(mode: Mode, pilot: &Pilot) -> Action {
     match mode {
-        Mode::Hold | Mode::Position => Action::Hold,
+        Mode::Hold => Action::Hold,
+        Mode::Position => Action::PositionHold,
         Mode::Takeoff => Action::Takeoff { altitude: pilot.params().get(Param::MIS_TAKEOFF_ALT) },
         Mode::Land => Action::Land,
         Mode::ReturnToLaunch => Action::ReturnToLaunch,

@@ -64,7 +64,11 @@ pub enum Dest {
 pub enum Frame {
     Message(Box<MavMessage>),
     /// The COMMAND_ACK of a command id the dialect has no enum value for.
-    UnknownCommandAck { command: u16, result: MavResult, target: (u8, u8) },
+    UnknownCommandAck {
+        command: u16,
+        result: MavResult,
+        target: (u8, u8),
+    },
 }
 
 /// One frame and where it goes.

@@ -13,9 +13,7 @@ use super::{refuse, GroundStation, Sender};
 use crate::link::personality::Personality;
 use crate::params::{Param, ParamStore, ParamType};
 use crate::pilot::Pilot;
-use mavlink::dialects::common::{
-    MavMessage, MavParamType, PARAM_REQUEST_READ_DATA, PARAM_SET_DATA, PARAM_VALUE_DATA,
-};
+use mavlink::dialects::common::{MavMessage, MavParamType, PARAM_REQUEST_READ_DATA, PARAM_SET_DATA, PARAM_VALUE_DATA};
 
 /// The `param_id` of a message as text.
 fn id_of(c: &mavlink::types::CharArray<16>) -> String {

@@ -34,14 +34,18 @@ fn position_setpoint(
 ) -> Result<Setpoint, &'static str> {
     use PositionTargetTypemask as M;
     let ignores = |bits: M| mask.contains(bits);
-    let position = (!ignores(M::POSITION_TARGET_TYPEMASK_X_IGNORE
-        | M::POSITION_TARGET_TYPEMASK_Y_IGNORE
-        | M::POSITION_TARGET_TYPEMASK_Z_IGNORE))
-        .then(|| flip_yz(&pos_ned));
-    let velocity = (!ignores(M::POSITION_TARGET_TYPEMASK_VX_IGNORE
-        | M::POSITION_TARGET_TYPEMASK_VY_IGNORE
-        | M::POSITION_TARGET_TYPEMASK_VZ_IGNORE))
-        .then(|| flip_yz(&vel_ned));
+    let position = (!ignores(
+        M::POSITION_TARGET_TYPEMASK_X_IGNORE
+            | M::POSITION_TARGET_TYPEMASK_Y_IGNORE
+            | M::POSITION_TARGET_TYPEMASK_Z_IGNORE,
+    ))
+    .then(|| flip_yz(&pos_ned));
+    let velocity = (!ignores(
+        M::POSITION_TARGET_TYPEMASK_VX_IGNORE
+            | M::POSITION_TARGET_TYPEMASK_VY_IGNORE
+            | M::POSITION_TARGET_TYPEMASK_VZ_IGNORE,
+    ))
+    .then(|| flip_yz(&vel_ned));
     if position.is_none() && velocity.is_none() {
         return Err("set point has neither position nor velocity");
     }
@@ -51,8 +55,8 @@ fn position_setpoint(
     }
     // NED yaw is the paper's −ψ.
     let yaw = (!ignores(M::POSITION_TARGET_TYPEMASK_YAW_IGNORE) && yaw.is_finite()).then(|| -f64::from(yaw));
-    let yaw_rate = (!ignores(M::POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE) && yaw_rate.is_finite())
-        .then(|| -f64::from(yaw_rate));
+    let yaw_rate =
+        (!ignores(M::POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE) && yaw_rate.is_finite()).then(|| -f64::from(yaw_rate));
     Ok(Setpoint::Position { position, velocity, yaw, yaw_rate })
 }
 
@@ -150,7 +154,15 @@ mod tests {
     fn a_local_ned_position_becomes_north_west_up() {
         let p = pilot_at(V3::zeros(), 0.0);
         let s = local(&local_msg(MavFrame::MAV_FRAME_LOCAL_NED, POSITION_YAW, [1.0, 2.0, -3.0], [0.0; 3]), &p).unwrap();
-        assert_eq!(s, Setpoint::Position { position: Some(V3::new(1.0, -2.0, 3.0)), velocity: None, yaw: Some(-0.0), yaw_rate: None });
+        assert_eq!(
+            s,
+            Setpoint::Position {
+                position: Some(V3::new(1.0, -2.0, 3.0)),
+                velocity: None,
+                yaw: Some(-0.0),
+                yaw_rate: None
+            }
+        );
     }
 
     #[test]
@@ -164,7 +176,8 @@ mod tests {
         };
         assert!((v - V3::new(0.0, -2.0, 0.0)).norm() < 1e-12, "{v}");
         let Setpoint::Position { position: Some(x), .. } =
-            local(&local_msg(MavFrame::MAV_FRAME_LOCAL_OFFSET_NED, POSITION_YAW, [1.0, 0.0, 0.0], [0.0; 3]), &p).unwrap()
+            local(&local_msg(MavFrame::MAV_FRAME_LOCAL_OFFSET_NED, POSITION_YAW, [1.0, 0.0, 0.0], [0.0; 3]), &p)
+                .unwrap()
         else {
             panic!()
         };
@@ -175,7 +188,9 @@ mod tests {
     fn empty_non_finite_and_unknown_frame_set_points_are_refused() {
         let p = pilot_at(V3::zeros(), 0.0);
         assert!(local(&local_msg(MavFrame::MAV_FRAME_LOCAL_NED, 0x0FFF, [0.0; 3], [0.0; 3]), &p).is_err());
-        assert!(local(&local_msg(MavFrame::MAV_FRAME_LOCAL_NED, POSITION_YAW, [f32::NAN, 0.0, 0.0], [0.0; 3]), &p).is_err());
+        assert!(
+            local(&local_msg(MavFrame::MAV_FRAME_LOCAL_NED, POSITION_YAW, [f32::NAN, 0.0, 0.0], [0.0; 3]), &p).is_err()
+        );
         assert!(local(&local_msg(MavFrame::MAV_FRAME_GLOBAL, POSITION_YAW, [0.0; 3], [0.0; 3]), &p).is_err());
     }
 

@@ -107,8 +107,9 @@ impl Io {
             endpoints.push(format!("udp {} -> {}", socket.local_addr()?, udp::localhost(remote)));
             udp.push((socket, udp::Peers::new(udp::localhost(remote))));
         }
-        let port = tcp_port(cfg.instance)
-            .ok_or_else(|| std::io::Error::new(std::io::ErrorKind::InvalidInput, "instance too large for a TCP port"))?;
+        let port = tcp_port(cfg.instance).ok_or_else(|| {
+            std::io::Error::new(std::io::ErrorKind::InvalidInput, "instance too large for a TCP port")
+        })?;
         let listener = std::net::TcpListener::bind(udp::localhost(port))?;
         listener.set_nonblocking(true)?;
         endpoints.push(format!("tcp {} (server)", listener.local_addr()?));
@@ -119,14 +120,17 @@ impl Io {
             inbox: inbox_tx,
             waker: cfg.waker,
             counters: Arc::clone(&counters),
-            header: MavHeader { system_id: u32::from(cfg.system_id), component_id: super::ground::COMPONENT_ID, sequence: 0 },
+            header: MavHeader {
+                system_id: u32::from(cfg.system_id),
+                component_id: super::ground::COMPONENT_ID,
+                sequence: 0,
+            },
             peers: Vec::new(),
             conns: HashMap::new(),
             tx: Vec::with_capacity(300),
         };
-        let thread = std::thread::Builder::new()
-            .name("gcs-io".into())
-            .spawn(move || shell.run(udp, listener, outbox_rx))?;
+        let thread =
+            std::thread::Builder::new().name("gcs-io".into()).spawn(move || shell.run(udp, listener, outbox_rx))?;
         Ok(Self { inbox, outbox, counters, endpoints, thread: Some(thread) })
     }
 
@@ -361,7 +365,9 @@ impl Shell {
         let waker = Arc::clone(&self.waker);
         tokio::task::spawn_blocking(move || {
             let inbound = match effect {
-                Effect::SaveParams { params, path, ack } => Inbound::ParamsSaved { result: storage::save(&params, &path), ack },
+                Effect::SaveParams { params, path, ack } => {
+                    Inbound::ParamsSaved { result: storage::save(&params, &path), ack }
+                }
                 Effect::LoadParams { params, path, ack } => {
                     Inbound::ParamsLoaded { result: storage::load(*params, &path), ack }
                 }

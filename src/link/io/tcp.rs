@@ -1,5 +1,5 @@
 //! The TCP server link: ArduPilot SITL's convention (`tcp:127.0.0.1:5760` for instance 0,
-//! + 10 per instance), which is what MAVProxy (`--master tcp:127.0.0.1:5760`) and
+//! plus 10 per instance), which is what MAVProxy (`--master tcp:127.0.0.1:5760`) and
 //! QGroundControl's TCP links connect to. Any number of clients may connect; each gets every
 //! broadcast and the replies to its own requests.
 //!
@@ -56,7 +56,9 @@ impl Connection {
             parser.push(&buf[..n], |d| {
                 let incoming = match d {
                     Decoded::Message(header, m) => Incoming::message(route, header, m),
-                    Decoded::UnknownCommand(u) => Incoming { route, header: u.header, payload: Payload::UnknownCommand(u) },
+                    Decoded::UnknownCommand(u) => {
+                        Incoming { route, header: u.header, payload: Payload::UnknownCommand(u) }
+                    }
                     Decoded::Rejected => return IoCounters::add(&self.counters.malformed, 1),
                 };
                 any = true;

@@ -12,11 +12,11 @@ use crate::pilot::Pilot;
 use hil::frames::{flip_yz, quaternion_ned_frd};
 use hil::geo::{Home, LocalTangentPlane};
 use mavlink::dialects::common::{
-    GpsFixType, MavBatteryFunction, MavBatteryType, MavLandedState, MavMessage, MavModeFlag,
-    MavProtocolCapability, MavState, MavSysStatusSensor, MavType, MavVtolState, ATTITUDE_DATA,
-    ATTITUDE_QUATERNION_DATA, AUTOPILOT_VERSION_DATA, BATTERY_STATUS_DATA, DEBUG_VECT_DATA, EXTENDED_SYS_STATE_DATA,
-    GLOBAL_POSITION_INT_DATA, GPS_RAW_INT_DATA, HEARTBEAT_DATA, HOME_POSITION_DATA, LOCAL_POSITION_NED_DATA,
-    NAMED_VALUE_FLOAT_DATA, SYS_STATUS_DATA, VFR_HUD_DATA,
+    GpsFixType, MavBatteryFunction, MavBatteryType, MavLandedState, MavMessage, MavModeFlag, MavProtocolCapability,
+    MavState, MavSysStatusSensor, MavType, MavVtolState, ATTITUDE_DATA, ATTITUDE_QUATERNION_DATA,
+    AUTOPILOT_VERSION_DATA, BATTERY_STATUS_DATA, DEBUG_VECT_DATA, EXTENDED_SYS_STATE_DATA, GLOBAL_POSITION_INT_DATA,
+    GPS_RAW_INT_DATA, HEARTBEAT_DATA, HOME_POSITION_DATA, LOCAL_POSITION_NED_DATA, NAMED_VALUE_FLOAT_DATA,
+    SYS_STATUS_DATA, VFR_HUD_DATA,
 };
 use mavlink::MessageData;
 
@@ -101,11 +101,8 @@ fn sys_status(v: &View) -> MavMessage {
         | MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
         | MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
         | MavSysStatusSensor::MAV_SYS_STATUS_PREARM_CHECK;
-    let health = if v.measurement().is_some() {
-        sensors
-    } else {
-        sensors - MavSysStatusSensor::MAV_SYS_STATUS_PREARM_CHECK
-    };
+    let health =
+        if v.measurement().is_some() { sensors } else { sensors - MavSysStatusSensor::MAV_SYS_STATUS_PREARM_CHECK };
     MavMessage::SYS_STATUS(SYS_STATUS_DATA {
         onboard_control_sensors_present: sensors,
         onboard_control_sensors_enabled: sensors,
