@@ -22,19 +22,25 @@ pub const ANSWER_BYTES: usize = 91;
 
 /// The loopback UDP round-trip floor of a lockstep: two threads of this process ping-pong
 /// datagrams of a step's sizes through [`hil::transport::LockstepSocket`] with the same idle
-/// strategy as the SITL (the "plant" thread spins for up to 2 ms like a `--speed max` plant,
-/// the "autopilot" adaptively), and no work in between. Pinned to one core (`--pin`), neither
-/// spins and both block, as the SITL then does. Returns round trips per second and the p50 /
-/// p99 round-trip time in µs.
-pub fn udp_floor(n: usize) -> std::io::Result<(f64, f64, f64)> {
-    use hil::transport::{LockstepSocket, Received, Spin};
+/// strategy and placement as `autopilot sim` (the "plant" thread spins for up to 2 ms like a
+/// `--speed max` plant, the "autopilot" adaptively), and no work in between. `split`: the
+/// two threads on these two CPUs, spinning (the default placement of `autopilot sim`);
+/// `None`: wherever the OS puts them (one core when the process is pinned: then neither
+/// spins and both block, as the SITL with `--pin` does). Returns round trips per second and
+/// the p50 / p99 round-trip time in µs.
+pub fn udp_floor(n: usize, split: Option<(usize, usize)>) -> std::io::Result<(f64, f64, f64)> {
+    use hil::transport::{pin_to_cpu, LockstepSocket, Received, Spin, SpinMode};
     let localhost = std::net::SocketAddr::from(([127, 0, 0, 1], 0));
-    let mut plant = LockstepSocket::bind(localhost, true)?;
-    let mut autopilot = LockstepSocket::bind(localhost, true)?;
+    let spin = if split.is_some() { SpinMode::Always } else { SpinMode::Auto };
+    let mut plant = LockstepSocket::bind(localhost, spin)?;
+    let mut autopilot = LockstepSocket::bind(localhost, spin)?;
     let (plant_addr, autopilot_addr) = (plant.local_addr()?, autopilot.local_addr()?);
     autopilot.connect(plant_addr)?;
     let warmup = 1000;
     let echo = std::thread::spawn(move || -> std::io::Result<()> {
+        if let Some((cpu, _)) = split {
+            pin_to_cpu(cpu)?;
+        }
         let mut buf = [0u8; 2048];
         let answer = [0x55u8; ANSWER_BYTES];
         for _ in 0..n + warmup {
@@ -46,6 +52,9 @@ pub fn udp_floor(n: usize) -> std::io::Result<(f64, f64, f64)> {
         }
         Ok(())
     });
+    if let Some((_, cpu)) = split {
+        pin_to_cpu(cpu)?;
+    }
     let step = [0x55u8; STEP_BYTES];
     let mut buf = [0u8; 2048];
     let mut rtts = Vec::with_capacity(n);

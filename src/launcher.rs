@@ -15,6 +15,9 @@ pub struct PlantOptions {
     pub seed: Option<u64>,
     pub log: Option<PathBuf>,
     pub max_time: Option<f64>,
+    /// Pin the plant to this CPU and let it spin for the answer (the autopilot's lockstep
+    /// thread is on another CPU).
+    pub cpu: Option<usize>,
 }
 
 /// The `sitl` binary next to this executable (cargo puts both in the same target directory).
@@ -141,6 +144,9 @@ pub fn spawn_plant(o: &PlantOptions) -> anyhow::Result<Child> {
     }
     if let Some(t) = o.max_time {
         cmd.arg("--max-time").arg(t.to_string());
+    }
+    if let Some(cpu) = o.cpu {
+        cmd.arg("--cpu").arg(cpu.to_string()).args(["--spin", "always"]);
     }
     cmd.stdin(Stdio::null());
     cmd.spawn().map_err(|e| {

@@ -66,10 +66,14 @@ struct SimArgs {
     /// Seed of the plant's random processes (overrides the scenario's).
     #[arg(long)]
     seed: Option<u64>,
-    /// Pin both processes to this CPU core (otherwise they wait for each other spinning
-    /// briefly, which is faster on a machine with two or more cores).
-    #[arg(long, value_name = "CORE")]
+    /// Pin both processes to this CPU core; neither spins then. By default, at `--speed max` on
+    /// a machine with two or more CPUs, the lockstep thread and the plant are pinned to two
+    /// different CPUs and wait for each other spinning (the fastest lockstep on a VM).
+    #[arg(long, value_name = "CORE", conflicts_with = "no_pin")]
     pin: Option<usize>,
+    /// Leave the placement of both processes to the OS.
+    #[arg(long)]
+    no_pin: bool,
     /// CSV of the plant's ground truth at every step.
     #[arg(long, value_name = "FILE")]
     plant_log: Option<PathBuf>,
@@ -145,8 +149,12 @@ enum BenchKind {
     UdpFloor {
         #[arg(long, default_value_t = 20000)]
         n: usize,
-        #[arg(long)]
+        /// Both threads on this core (they block); by default they run on two CPUs, spinning.
+        #[arg(long, conflicts_with = "no_pin")]
         pin: Option<usize>,
+        /// Leave the placement to the OS.
+        #[arg(long)]
+        no_pin: bool,
     },
     /// A GCS client against a running autopilot: parameter download and command round trips.
     Gcs {
@@ -189,6 +197,7 @@ fn run_options(v: &VehicleArgs, plant: std::net::SocketAddr) -> anyhow::Result<r
         personality: Personality::parse(&v.personality)
             .ok_or_else(|| anyhow::anyhow!("--personality {}: use px4 or ardupilot", v.personality))?,
         params_file: v.params_save.clone(),
+        lockstep_cpu: None,
     })
 }
 
@@ -220,11 +229,16 @@ fn init_logging() -> tracing_appender::non_blocking::WorkerGuard {
 
 fn bench(what: BenchKind) -> anyhow::Result<()> {
     match what {
-        BenchKind::UdpFloor { n, pin } => {
-            if let Some(core) = pin {
-                launcher::pin_to_core(core)?;
-            }
-            let (rate, p50, p99) = autopilot::bench::udp_floor(n)?;
+        BenchKind::UdpFloor { n, pin, no_pin } => {
+            let split = match pin {
+                Some(core) => {
+                    launcher::pin_to_core(core)?;
+                    None
+                }
+                None if no_pin => None,
+                None => hil::transport::split_cpus(0),
+            };
+            let (rate, p50, p99) = autopilot::bench::udp_floor(n, split)?;
             println!("udp floor: {rate:.0} round trips/s, rtt p50 {p50:.1} us, p99 {p99:.1} us");
         }
         BenchKind::Gcs { instance, n } => {
@@ -250,10 +264,19 @@ fn sim(vehicle: VehicleArgs, a: SimArgs) -> anyhow::Result<()> {
     if a.speed != "max" && !a.speed.parse::<f64>().is_ok_and(|s| s.is_finite() && s > 0.0) {
         bail!("--speed must be a positive number or `max`");
     }
-    let opts = run_options(&vehicle, default_plant(vehicle.instance)?)?;
-    if let Some(core) = a.pin {
-        launcher::pin_to_core(core)?;
-    }
+    let mut opts = run_options(&vehicle, default_plant(vehicle.instance)?)?;
+    // A free-running lockstep gets two CPUs, one per end, unless told otherwise (see
+    // `SimArgs::pin`). A paced one is left to the OS: it blocks between steps, and the OS puts
+    // two processes that wake each other on one CPU, where a wake-up is cheapest.
+    let split = match a.pin {
+        Some(core) => {
+            launcher::pin_to_core(core)?;
+            None
+        }
+        None if a.no_pin || a.speed != "max" => None,
+        None => hil::transport::split_cpus(vehicle.instance),
+    };
+    opts.lockstep_cpu = split.map(|(lockstep, _)| lockstep);
     let stop = stop_flag()?;
     let binary = match a.sitl_bin {
         Some(b) => b,
@@ -273,6 +296,7 @@ fn sim(vehicle: VehicleArgs, a: SimArgs) -> anyhow::Result<()> {
         seed: a.seed,
         log: a.plant_log,
         max_time: vehicle.max_time,
+        cpu: split.map(|(_, plant)| plant),
     })?;
     // Stops the plant however this scope is left (including a panic).
     let mut plant = launcher::PlantGuard(child);

@@ -19,6 +19,7 @@ use crate::params::ParamStore;
 use crate::pilot::Pilot;
 use crate::steplog::StepLog;
 use hil::geo::Home;
+use hil::transport::SpinMode;
 use hil::Actuation;
 use mavlink::dialects::common::MavSeverity;
 use std::io::Write;
@@ -51,6 +52,10 @@ pub struct RunOptions {
     pub personality: Personality,
     /// Where MAV_CMD_PREFLIGHT_STORAGE saves the parameters.
     pub params_file: PathBuf,
+    /// The CPU to pin the lockstep thread to (the plant runs on another): then waits for the
+    /// plant always spin. `None`: the OS places it, and spinning is decided as
+    /// [`SpinMode::Auto`] does.
+    pub lockstep_cpu: Option<usize>,
 }
 
 /// A line on stdout; a closed stdout (the reader went away) is not an error of the flight.
@@ -195,8 +200,15 @@ impl Vehicle {
 /// Runs until `stop` is set, `max_time` of simulated time has passed, or `plant_gone` says the
 /// plant process (when we started it) has exited.
 pub fn run(opts: RunOptions, stop: Arc<AtomicBool>, mut plant_gone: impl FnMut() -> bool) -> anyhow::Result<()> {
-    let mut sim = SimLink::connect(opts.plant)?;
+    let spin = if opts.lockstep_cpu.is_some() { SpinMode::Always } else { SpinMode::Auto };
+    let mut sim =
+        SimLink::connect(opts.plant, spin).map_err(|e| anyhow::anyhow!("the simulator link to {}: {e}", opts.plant))?;
     let io = Io::start(IoConfig { instance: opts.instance, system_id: 1, waker: Arc::new(sim.waker()?) })?;
+    // After the I/O thread has started, so that only this thread is pinned.
+    if let Some(cpu) = opts.lockstep_cpu {
+        hil::transport::pin_to_cpu(cpu)
+            .map_err(|e| anyhow::anyhow!("pinning the lockstep thread to CPU {cpu}: {e}"))?;
+    }
     say(&format!(
         "autopilot: simulator {} (from {}), GCS links {}",
         opts.plant,

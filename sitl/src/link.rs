@@ -30,7 +30,7 @@ use crate::truth_log::TruthLog;
 use hil::actuation::{is_wrench, Actuation};
 use hil::datagram::{append, for_each_frame};
 use hil::ports::SIM_COMPONENT_ID;
-use hil::transport::{LockstepSocket, Received, Spin, SPIN_BUDGET};
+use hil::transport::{LockstepSocket, Received, Spin, SpinMode, SPIN_BUDGET};
 use mavlink::dialects::common::MavMessage;
 use mavlink::MavHeader;
 use nalgebra::Vector4;
@@ -61,6 +61,9 @@ pub struct LinkConfig {
     pub speed: Speed,
     /// Stop once simulated time reaches this, s.
     pub max_time: Option<f64>,
+    /// Whether waiting for the answer may spin (`Always` when the autopilot runs on another
+    /// CPU that this process was pinned away from).
+    pub spin: SpinMode,
     /// Send each message of a step as its own datagram (Gazebo-style) instead of all of a
     /// step's frames in one datagram (the default: one wake-up and one read per step for the
     /// autopilot; PX4 and any MAVLink UDP reader parse several frames per datagram).
@@ -69,7 +72,13 @@ pub struct LinkConfig {
 
 impl Default for LinkConfig {
     fn default() -> Self {
-        Self { timeout: Duration::from_millis(50), speed: Speed::Factor(1.0), max_time: None, split: false }
+        Self {
+            timeout: Duration::from_millis(50),
+            speed: Speed::Factor(1.0),
+            max_time: None,
+            spin: SpinMode::Auto,
+            split: false,
+        }
     }
 }
 
@@ -170,8 +179,7 @@ pub struct LockstepServer {
 impl LockstepServer {
     /// Binds `addr` for `sim`.
     pub fn bind(addr: SocketAddr, sim: Simulation, cfg: LinkConfig) -> io::Result<Self> {
-        // Only a free-running plant spins while it waits for the answer ([`Self::await_answer`]).
-        let socket = LockstepSocket::bind(addr, cfg.speed == Speed::Max)?;
+        let socket = LockstepSocket::bind(addr, cfg.spin)?;
         Ok(Self {
             socket,
             sim,

@@ -53,10 +53,13 @@ struct Cli {
     /// Ground-truth CSV (paper frame, one row per step).
     #[arg(long, value_name = "FILE")]
     log: Option<PathBuf>,
-    /// Pin the plant to this CPU (Linux). Put the autopilot on the same CPU for the fastest
-    /// lockstep: no cross-CPU wake-ups.
+    /// Pin the plant to this CPU (Linux).
     #[arg(long, value_name = "N")]
     cpu: Option<usize>,
+    /// Whether waiting for the autopilot's answer may spin at `--speed max`: auto (when this
+    /// process may use more than one CPU), always (the autopilot is on another CPU), never.
+    #[arg(long, default_value = "auto", value_name = "auto|always|never")]
+    spin: hil::transport::SpinMode,
 }
 
 fn main() -> anyhow::Result<()> {
@@ -90,6 +93,7 @@ fn main() -> anyhow::Result<()> {
         timeout: Duration::from_millis(cli.timeout_ms),
         speed: cli.speed,
         max_time: cli.max_time,
+        spin: cli.spin,
         split: cli.split_datagrams,
     };
     let mut server = LockstepServer::bind(bind, sim, cfg).with_context(|| format!("cannot bind UDP {bind}"))?;

@@ -76,7 +76,8 @@ impl Pacer {
             return;
         };
         let now = Instant::now();
-        self.behind = now > deadline;
+        // Waking from a sleep always overshoots a little: late by a whole MIN_SLEEP is behind.
+        self.behind = now > deadline + MIN_SLEEP;
         if deadline >= now + MIN_SLEEP {
             std::thread::sleep(deadline - now);
         } else if now > deadline + MAX_LAG {
@@ -84,8 +85,9 @@ impl Pacer {
         }
     }
 
-    /// True when the last [`Self::wait_for`] found its deadline already past: the loop runs
-    /// flat out (always with `Speed::Max`), and waiting for the peer should not cost wake-ups.
+    /// True when the last [`Self::wait_for`] found its deadline past by more than
+    /// [`MIN_SLEEP`]: the loop cannot keep the pace and runs flat out (always with
+    /// `Speed::Max`), so waiting for the peer should not cost wake-ups.
     pub fn behind(&self) -> bool {
         self.behind
     }
@@ -133,6 +135,8 @@ mod tests {
         let mut p = Pacer::new(Speed::Factor(1.0));
         p.wait_for(0.010);
         assert!(!p.behind());
+        p.wait_for(0.0105);
+        assert!(!p.behind(), "waking from the sleep is not being behind");
         std::thread::sleep(Duration::from_millis(20));
         p.wait_for(0.011);
         assert!(p.behind());

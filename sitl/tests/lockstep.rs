@@ -33,7 +33,7 @@ struct Running {
 impl Running {
     fn start(scenario: &Scenario, timeout: Duration) -> Self {
         let sim = Simulation::new(scenario, scenario.plant.initial_state_or_zero(), 1000).unwrap();
-        let cfg = LinkConfig { timeout, speed: Speed::Max, max_time: None, split: true };
+        let cfg = LinkConfig { timeout, speed: Speed::Max, max_time: None, spin: Default::default(), split: true };
         let mut server = LockstepServer::bind("127.0.0.1:0".parse().unwrap(), sim, cfg).unwrap();
         let addr = server.local_addr().unwrap();
         let stop = Arc::new(AtomicBool::new(false));

@@ -13,7 +13,7 @@
 
 use crate::estimator::StateEstimator;
 use hil::datagram::{encode_into, for_each_frame};
-use hil::transport::{LockstepSocket, Received, Spin, Waker};
+use hil::transport::{LockstepSocket, Received, Spin, SpinMode, Waker};
 use hil::Actuation;
 use mavlink::dialects::common::{MavAutopilot, MavMessage, MavModeFlag, MavState, MavType, HEARTBEAT_DATA};
 use mavlink::MavHeader;
@@ -78,9 +78,9 @@ pub struct SimLink {
 
 impl SimLink {
     /// Opens an ephemeral local socket connected to the plant at `plant` (datagrams from
-    /// anyone else are dropped by the kernel).
-    pub fn connect(plant: SocketAddr) -> std::io::Result<Self> {
-        let socket = LockstepSocket::bind(SocketAddr::new(plant.ip(), 0), true)?;
+    /// anyone else are dropped by the kernel); `spin` says whether waits for the plant may spin.
+    pub fn connect(plant: SocketAddr, spin: SpinMode) -> std::io::Result<Self> {
+        let socket = LockstepSocket::bind(SocketAddr::new(plant.ip(), 0), spin)?;
         socket.connect(plant)?;
         Ok(Self {
             socket,

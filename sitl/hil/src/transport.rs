@@ -154,10 +154,45 @@ pub enum Spin {
     Fixed(Duration),
 }
 
-/// True when this process may run on more than one CPU: spinning for a peer on the only CPU
+/// True when this thread may run on more than one CPU: spinning for a peer on the only CPU
 /// there is just delays it.
 pub fn can_spin() -> bool {
     std::thread::available_parallelism().is_ok_and(|n| n.get() > 1)
+}
+
+/// Whether a [`LockstepSocket`] may spin at all.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum SpinMode {
+    /// When this thread may run on more than one CPU ([`can_spin`]).
+    #[default]
+    Auto,
+    /// Always: the caller has put this end and its peer on different CPUs.
+    Always,
+    /// Never.
+    Never,
+}
+
+impl SpinMode {
+    fn allowed(self) -> bool {
+        match self {
+            SpinMode::Auto => can_spin(),
+            SpinMode::Always => true,
+            SpinMode::Never => false,
+        }
+    }
+}
+
+impl std::str::FromStr for SpinMode {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "auto" => Ok(SpinMode::Auto),
+            "always" => Ok(SpinMode::Always),
+            "never" => Ok(SpinMode::Never),
+            other => Err(format!("spin mode `{other}`: use auto, always or never")),
+        }
+    }
 }
 
 /// Wakes a [`LockstepSocket::recv`] of another thread (blocked or spinning).
@@ -202,12 +237,12 @@ pub struct LockstepSocket {
 }
 
 impl LockstepSocket {
-    /// Binds `addr`; `spin` enables spinning (it still gives up by itself on a paced peer, and
-    /// never starts when this process may use only one CPU, see [`can_spin`]).
-    pub fn bind(addr: SocketAddr, spin: bool) -> io::Result<Self> {
+    /// Binds `addr`; `spin` says whether waits may spin (adaptive spins still give up by
+    /// themselves against a paced peer).
+    pub fn bind(addr: SocketAddr, spin: SpinMode) -> io::Result<Self> {
         let socket = UdpSocket::bind(addr)?;
         socket.set_nonblocking(true)?;
-        Ok(Self { socket, wake_rx: None, spin: SpinWait::new(spin && can_spin()) })
+        Ok(Self { socket, wake_rx: None, spin: SpinWait::new(spin.allowed()) })
     }
 
     /// Accepts datagrams from `peer` only, and saves the route lookup of every send
@@ -453,6 +488,36 @@ pub fn pin_to_cpu(cpu: usize) -> io::Result<()> {
     }
 }
 
+/// The CPUs this thread may run on (Linux; elsewhere every CPU the OS reports).
+#[cfg(target_os = "linux")]
+pub fn allowed_cpus() -> Vec<usize> {
+    // SAFETY: a zeroed cpu_set_t is the empty set; sched_getaffinity fills it; CPU_ISSET reads
+    // within its bounds.
+    unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        if libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &mut set) != 0 {
+            return Vec::new();
+        }
+        (0..libc::CPU_SETSIZE as usize).filter(|&c| libc::CPU_ISSET(c, &set)).collect()
+    }
+}
+
+#[cfg(not(target_os = "linux"))]
+pub fn allowed_cpus() -> Vec<usize> {
+    (0..std::thread::available_parallelism().map_or(1, |n| n.get())).collect()
+}
+
+/// Two different CPUs of [`allowed_cpus`] for the two ends of lockstep `instance` (instances
+/// take pairs in turn), or `None` on a single CPU.
+pub fn split_cpus(instance: u16) -> Option<(usize, usize)> {
+    let cpus = allowed_cpus();
+    if cpus.len() < 2 {
+        return None;
+    }
+    let first = 2 * usize::from(instance) % cpus.len();
+    Some((cpus[first], cpus[(first + 1) % cpus.len()]))
+}
+
 #[cfg(not(target_os = "linux"))]
 pub fn pin_to_cpu(_cpu: usize) -> io::Result<()> {
     Err(io::Error::new(io::ErrorKind::Unsupported, "CPU pinning is implemented for Linux only"))
@@ -468,7 +533,7 @@ mod tests {
         for bind in ["127.0.0.1:0", "[::1]:0"] {
             let Ok(rx) = UdpSocket::bind(bind) else { continue }; // no IPv6 on this host
             rx.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
-            let tx = LockstepSocket::bind(bind.parse().unwrap(), false).unwrap();
+            let tx = LockstepSocket::bind(bind.parse().unwrap(), SpinMode::Never).unwrap();
             let parts: [&[u8]; 4] = [b"one", b"two!", b"", b"four"];
             tx.send_batch(&parts, rx.local_addr().unwrap()).unwrap();
             let mut buf = [0u8; 16];
@@ -526,7 +591,7 @@ mod tests {
 
     #[test]
     fn a_lockstep_socket_receives_times_out_and_is_woken() {
-        let mut a = LockstepSocket::bind("127.0.0.1:0".parse().unwrap(), true).unwrap();
+        let mut a = LockstepSocket::bind("127.0.0.1:0".parse().unwrap(), SpinMode::Always).unwrap();
         let b = UdpSocket::bind("127.0.0.1:0").unwrap();
         let mut buf = [0u8; 16];
         let adaptive = Spin::Adaptive { peer_fast: false };
@@ -546,6 +611,23 @@ mod tests {
         assert!(start.elapsed() < Duration::from_secs(4));
         t.join().unwrap();
         assert_eq!(a.recv(&mut buf, Duration::from_secs(5), adaptive, || true).unwrap(), Received::Woken);
+    }
+
+    #[test]
+    fn two_ends_get_two_different_cpus_and_instances_take_pairs_in_turn() {
+        let cpus = allowed_cpus();
+        assert!(!cpus.is_empty());
+        match split_cpus(0) {
+            Some((a, b)) => {
+                assert!(a != b && cpus.contains(&a) && cpus.contains(&b));
+                let (c, d) = split_cpus(1).unwrap();
+                assert!(c != d);
+                if cpus.len() >= 4 {
+                    assert!(![a, b].contains(&c) && ![a, b].contains(&d));
+                }
+            }
+            None => assert_eq!(cpus.len(), 1),
+        }
     }
 
     #[cfg(target_os = "linux")]

@@ -101,8 +101,10 @@ impl Io {
     pub fn start(cfg: IoConfig) -> std::io::Result<Self> {
         let mut udp = Vec::new();
         let mut endpoints = Vec::new();
+        let in_use = |what: String| move |e: std::io::Error| std::io::Error::new(e.kind(), format!("{what}: {e}"));
         for (local, remote) in udp::px4_ports(cfg.instance) {
-            let socket = std::net::UdpSocket::bind(udp::localhost(local))?;
+            let socket = std::net::UdpSocket::bind(udp::localhost(local))
+                .map_err(in_use(format!("GCS link udp 127.0.0.1:{local}")))?;
             socket.set_nonblocking(true)?;
             endpoints.push(format!("udp {} -> {}", socket.local_addr()?, udp::localhost(remote)));
             udp.push((socket, udp::Peers::new(udp::localhost(remote))));
@@ -110,7 +112,8 @@ impl Io {
         let port = tcp_port(cfg.instance).ok_or_else(|| {
             std::io::Error::new(std::io::ErrorKind::InvalidInput, "instance too large for a TCP port")
         })?;
-        let listener = std::net::TcpListener::bind(udp::localhost(port))?;
+        let listener = std::net::TcpListener::bind(udp::localhost(port))
+            .map_err(in_use(format!("GCS link tcp 127.0.0.1:{port}")))?;
         listener.set_nonblocking(true)?;
         endpoints.push(format!("tcp {} (server)", listener.local_addr()?));
         let (inbox_tx, inbox) = mpsc::channel(INBOX_CAPACITY);
