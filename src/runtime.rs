@@ -29,6 +29,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+/// Why file work could not be done.
+const STOPPED: &str = "the I/O thread has stopped";
 /// The longest one wait for the plant lasts before the loop looks at its timers.
 const POLL_TIMEOUT: Duration = Duration::from_millis(5);
 /// While spinning (a free-running plant), telemetry is handed to the I/O thread at most this
@@ -89,16 +91,16 @@ impl Pending {
 
     /// Hands frames, effects and log lines over when due (`now`: replies waiting, or the loop
     /// is not spinning and would only add latency by holding them).
-    fn flush(&mut self, io: &Io, ground: &mut GroundStation, now: bool) {
+    fn flush(&mut self, io: &Io, ground: &mut GroundStation, pilot: &mut Pilot, now: bool) {
         for line in self.outbox.log.drain(..) {
             tracing::warn!("autopilot: {line}");
         }
         for effect in self.outbox.effects.drain(..) {
             if let Err(effect) = io.effect(effect) {
-                let ack = match effect {
-                    Effect::SaveParams { ack, .. } | Effect::LoadParams { ack, .. } => ack,
+                let refused = match effect {
+                    Effect::SaveParams { ack, .. } => ground.params_saved(Err(STOPPED.into()), ack),
+                    Effect::LoadParams { ack, .. } => ground.params_loaded(pilot, Err(STOPPED.into()), ack),
                 };
-                let refused = ground.params_saved(Err("the I/O thread has stopped".into()), ack);
                 self.outbox.frames.extend(refused.frames);
             }
         }
@@ -193,7 +195,7 @@ impl Vehicle {
     }
 
     fn flush(&mut self, now: bool) {
-        self.pending.flush(&self.io, &mut self.ground, now);
+        self.pending.flush(&self.io, &mut self.ground, &mut self.pilot, now);
     }
 }
 
