@@ -119,9 +119,19 @@ pub fn ensure_plant_built(binary: &Path, build: Build) -> anyhow::Result<()> {
     }
 }
 
-/// Pins this thread (and the threads and children it starts afterwards) to one core.
-pub fn pin_to_core(core: usize) -> anyhow::Result<()> {
-    hil::transport::pin_to_cpu(core).map_err(|e| anyhow::anyhow!("--pin {core}: {e}"))
+/// Places the two ends of a lockstep: `--pin CORE` pins this thread (and the threads and
+/// children it starts afterwards) to that one core; otherwise, when `split` is asked for, the
+/// lockstep thread and the plant get a CPU each, returned as `(lockstep, plant)` (`None` on a
+/// machine with fewer than two); otherwise the OS decides.
+pub fn place_lockstep(pin: Option<usize>, split: bool, instance: u16) -> anyhow::Result<Option<(usize, usize)>> {
+    match pin {
+        Some(core) => {
+            hil::transport::pin_to_cpu(core).map_err(|e| anyhow::anyhow!("--pin {core}: {e}"))?;
+            Ok(None)
+        }
+        None if split => Ok(hil::transport::split_cpus(instance)),
+        None => Ok(None),
+    }
 }
 
 /// Starts the plant process.

@@ -230,14 +230,7 @@ fn init_logging() -> tracing_appender::non_blocking::WorkerGuard {
 fn bench(what: BenchKind) -> anyhow::Result<()> {
     match what {
         BenchKind::UdpFloor { n, pin, no_pin } => {
-            let split = match pin {
-                Some(core) => {
-                    launcher::pin_to_core(core)?;
-                    None
-                }
-                None if no_pin => None,
-                None => hil::transport::split_cpus(0),
-            };
+            let split = launcher::place_lockstep(pin, !no_pin, 0)?;
             let (rate, p50, p99) = autopilot::bench::udp_floor(n, split)?;
             println!("udp floor: {rate:.0} round trips/s, rtt p50 {p50:.1} us, p99 {p99:.1} us");
         }
@@ -268,14 +261,7 @@ fn sim(vehicle: VehicleArgs, a: SimArgs) -> anyhow::Result<()> {
     // A free-running lockstep gets two CPUs, one per end, unless told otherwise (see
     // `SimArgs::pin`). A paced one is left to the OS: it blocks between steps, and the OS puts
     // two processes that wake each other on one CPU, where a wake-up is cheapest.
-    let split = match a.pin {
-        Some(core) => {
-            launcher::pin_to_core(core)?;
-            None
-        }
-        None if a.no_pin || a.speed != "max" => None,
-        None => hil::transport::split_cpus(vehicle.instance),
-    };
+    let split = launcher::place_lockstep(a.pin, !a.no_pin && a.speed == "max", vehicle.instance)?;
     opts.lockstep_cpu = split.map(|(lockstep, _)| lockstep);
     let stop = stop_flag()?;
     let binary = match a.sitl_bin {

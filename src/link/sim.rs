@@ -161,7 +161,8 @@ impl SimLink {
             self.counters.foreign += 1;
             return SimEvent::Idle;
         }
-        self.last_rx = Some(Instant::now());
+        let received_at = Instant::now();
+        self.last_rx = Some(received_at);
         let mut sensor = None;
         let tally = for_each_frame(
             &self.rx[..n],
@@ -178,12 +179,12 @@ impl SimLink {
         let regained = std::mem::take(&mut self.lost);
         let mut event = if regained { SimEvent::LinkRegained } else { SimEvent::Idle };
         if let Some(time_usec) = sensor {
-            event = self.on_sensor(time_usec, event);
+            event = self.on_sensor(time_usec, received_at, event);
         }
         event
     }
 
-    fn on_sensor(&mut self, time_usec: u64, pending: SimEvent) -> SimEvent {
+    fn on_sensor(&mut self, time_usec: u64, received_at: Instant, pending: SimEvent) -> SimEvent {
         match &self.answered {
             Some((t, bytes)) if *t == time_usec => {
                 // The plant lost our answer and resent the step: answer again, identically.
@@ -199,13 +200,12 @@ impl SimLink {
                 SimEvent::Reset { time_usec }
             }
             _ => {
-                let now = Instant::now();
                 if let Some(prev) = self.last_step {
-                    let us = (now - prev).as_secs_f64() * 1e6;
+                    let us = (received_at - prev).as_secs_f64() * 1e6;
                     self.step_interval_us =
                         if self.step_interval_us.is_finite() { 0.9 * self.step_interval_us + 0.1 * us } else { us };
                 }
-                self.last_step = Some(now);
+                self.last_step = Some(received_at);
                 SimEvent::Step { time_usec }
             }
         }

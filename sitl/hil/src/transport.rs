@@ -297,11 +297,7 @@ impl LockstepSocket {
 
     /// Receives one datagram if one is queued, without waiting.
     pub fn try_recv(&self, buf: &mut [u8]) -> io::Result<Option<(usize, SocketAddr)>> {
-        match self.socket.recv_from(buf) {
-            Ok(r) => Ok(Some(r)),
-            Err(e) if nothing_yet(&e) => Ok(None),
-            Err(e) => Err(e),
-        }
+        recv_now(&self.socket, buf)
     }
 
     /// True (and the wake-ups consumed) when a [`Waker`] has fired.
@@ -340,11 +336,7 @@ impl LockstepSocket {
             if pending() {
                 return Some(Ok(Received::Woken));
             }
-            match socket.recv_from(&mut *buf) {
-                Ok((n, from)) => Some(Ok(Received::Datagram(n, from))),
-                Err(e) if nothing_yet(&e) => None,
-                Err(e) => Some(Err(e)),
-            }
+            recv_now(socket, &mut *buf).transpose().map(|r| r.map(|(n, from)| Received::Datagram(n, from)))
         });
         if let Spun::Hit(r) = spun {
             return r;
@@ -366,6 +358,15 @@ impl LockstepSocket {
                 return Ok(Received::TimedOut);
             }
         }
+    }
+}
+
+/// One non-blocking `recv_from`: `None` when nothing is queued yet.
+fn recv_now(socket: &UdpSocket, buf: &mut [u8]) -> io::Result<Option<(usize, SocketAddr)>> {
+    match socket.recv_from(buf) {
+        Ok(r) => Ok(Some(r)),
+        Err(e) if nothing_yet(&e) => Ok(None),
+        Err(e) => Err(e),
     }
 }
 
