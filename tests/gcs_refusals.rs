@@ -116,6 +116,16 @@ impl Gcs {
         (v.unwrap_or_else(|| panic!("no PARAM_VALUE echo for {name}")), texts)
     }
 
+    /// HEARTBEAT.custom_mode of the next heartbeat.
+    fn custom_mode(&mut self) -> u32 {
+        self.expect(Duration::from_secs(2), |m| match m {
+            MavMessage::HEARTBEAT(h) => Some(h.custom_mode),
+            _ => None,
+        })
+        .0
+        .expect("HEARTBEAT streams")
+    }
+
     fn relative_alt(&mut self) -> f64 {
         self.expect(Duration::from_secs(2), |m| match m {
             MavMessage::GLOBAL_POSITION_INT(g) => Some(g.relative_alt as f64 / 1000.0),
@@ -125,6 +135,9 @@ impl Gcs {
         .expect("GLOBAL_POSITION_INT streams")
     }
 }
+
+/// PX4's custom_mode of AUTO.LOITER: main mode AUTO (4) << 16, sub mode LOITER (3) << 24.
+const PX4_AUTO_LOITER: u32 = (4 << 16) | (3 << 24);
 
 use MavCmd::*;
 use MavParamType::*;
@@ -230,6 +243,11 @@ fn take_off_then_in_flight_refusals(g: &mut Gcs) {
     let start = Instant::now();
     while g.relative_alt() < 2.5 {
         assert!(start.elapsed() < Duration::from_secs(20), "take-off to 3 m");
+    }
+    // The climb is done once the vehicle shows AUTO.LOITER; before that a take-off to another
+    // altitude would only retarget the climb.
+    while g.custom_mode() != PX4_AUTO_LOITER {
+        assert!(start.elapsed() < Duration::from_secs(20), "take-off ends in AUTO.LOITER");
     }
     let (v, t) = g.param_set("RATE_LOOP_HZ", f32::from_bits(2000), MAV_PARAM_TYPE_INT32);
     assert!(v.to_bits() == 1000 && has(&t, "while armed"), "{} {t:?}", v.to_bits());
