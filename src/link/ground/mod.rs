@@ -24,6 +24,7 @@ pub mod commands;
 pub mod modes;
 pub mod outbox;
 pub mod params;
+pub mod services;
 pub mod setpoints;
 
 #[cfg(test)]
@@ -153,7 +154,7 @@ impl GroundStation {
                 let reply = PING_DATA { time_usec: p.time_usec, seq: p.seq, target_system, target_component };
                 out.reply(sender.route, MavMessage::PING(reply));
             }
-            _ => {}
+            ref other => services::handle(self, pilot, sender, other, &mut out),
         }
         out
     }
