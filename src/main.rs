@@ -52,6 +52,11 @@ struct VehicleArgs {
     /// Where MAV_CMD_PREFLIGHT_STORAGE saves the parameters (atomically).
     #[arg(long, value_name = "FILE", default_value = "autopilot.params")]
     params_save: PathBuf,
+    /// Where the mission, geofence and rally plans persist, as QGC WPL 110 files
+    /// `mission-N.waypoints`, `fence-N.waypoints`, `rally-N.waypoints` (N = instance), written
+    /// atomically on every accepted upload [default: the directory of --params-save].
+    #[arg(long, value_name = "DIR")]
+    plans_dir: Option<PathBuf>,
 }
 
 /// `autopilot sim`'s own options.
@@ -197,6 +202,9 @@ fn run_options(v: &VehicleArgs, plant: std::net::SocketAddr) -> anyhow::Result<r
         personality: Personality::parse(&v.personality)
             .ok_or_else(|| anyhow::anyhow!("--personality {}: use px4 or ardupilot", v.personality))?,
         params_file: v.params_save.clone(),
+        plans_dir: v.plans_dir.clone().unwrap_or_else(|| {
+            v.params_save.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(std::path::Path::new(".")).to_path_buf()
+        }),
         lockstep_cpu: None,
     })
 }

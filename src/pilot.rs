@@ -7,7 +7,10 @@ use crate::control::mixer::Mixer;
 use crate::control::rate::{RateInput, RateLaw};
 use crate::control::{Cascade, CascadeOutput, CascadeState, Measurement, V3};
 use crate::flight::plan::Plan;
-use crate::flight::{Action, Command, Flight, FlightLimits, Mode, Phase};
+use crate::flight::geofence::{Action as FenceAction, Fence, Zone};
+use crate::flight::mission::{Mission, Progress};
+use crate::flight::sticks::StickLimits;
+use crate::flight::{Action, Command, Conventions, Event, Flight, FlightLimits, Mode, Phase};
 use crate::params::{Param, ParamStore};
 use crate::tuning::control_config;
 use hil::Actuation;
@@ -65,7 +68,31 @@ fn limits_of(p: &ParamStore) -> FlightLimits {
         setpoint_timeout: p.get(Param::COM_OF_LOSS_T),
         hold_before_land: p.get(Param::COM_OBL_LAND_T),
         disarm_after_landing: p.get(Param::COM_DISARM_LAND),
+        takeoff_altitude: p.get(Param::MIS_TAKEOFF_ALT),
+        acceptance_radius: p.get(Param::NAV_ACC_RAD),
+        altitude_radius: p.get(Param::NAV_MC_ALT_RAD),
+        yaw_timeout: p.get(Param::MIS_YAW_TMT),
+        yaw_error: p.get(Param::MIS_YAW_ERR).to_radians(),
+        yaw_mode: p.get(Param::MPC_YAW_MODE) as i32,
+        first_waypoint_distance: p.get(Param::MIS_DIST_1WP),
+        sticks: StickLimits {
+            horizontal: p.get(Param::MPC_VEL_MANUAL),
+            up: p.get(Param::MPC_Z_VEL_MAX_UP),
+            down: p.get(Param::MPC_Z_VEL_MAX_DN),
+            yaw_rate: p.get(Param::MPC_MAN_Y_MAX).to_radians(),
+        },
+        stick_timeout: p.get(Param::COM_RC_LOSS_T),
+        stick_fail_delay: p.get(Param::COM_FAIL_ACT_T),
+        stick_loss_action: p.get(Param::NAV_RC_ACT) as i32,
+        speed_factor: 1.0,
     }
+}
+
+/// The geofence's limits and action from the parameters (its zones come from the fence plan).
+fn fence_limits(p: &ParamStore, fence: &mut Fence) {
+    fence.max_horizontal = p.get(Param::GF_MAX_HOR_DIST);
+    fence.max_vertical = p.get(Param::GF_MAX_VER_DIST);
+    fence.action = FenceAction::from_param(p.get(Param::GF_ACTION) as i32);
 }
 
 fn mixer_of(p: &ParamStore) -> Mixer {
@@ -78,10 +105,12 @@ fn mixer_of(p: &ParamStore) -> Mixer {
 
 impl Pilot {
     pub fn new(params: ParamStore, plan: Plan) -> Self {
+        let mut flight = Flight::new(limits_of(&params));
+        fence_limits(&params, &mut flight.fence);
         Self {
             cascade: Cascade::new(control_config(&params)),
             mixer: mixer_of(&params),
-            flight: Flight::new(limits_of(&params)),
+            flight,
             loops: loops_of(&params),
             params,
             plan,
@@ -161,11 +190,12 @@ impl Pilot {
         self.params = next;
         self.mixer = mixer_of(&self.params);
         // A speed set by DO_CHANGE_SPEED stays until MPC_XY_CRUISE itself is set.
-        let cruise = self.flight.limits.cruise_speed;
-        self.flight.limits = limits_of(&self.params);
+        let FlightLimits { cruise_speed, speed_factor, .. } = self.flight.limits;
+        self.flight.limits = FlightLimits { speed_factor, ..limits_of(&self.params) };
         if param != Param::MPC_XY_CRUISE {
-            self.flight.limits.cruise_speed = cruise;
+            self.flight.limits.cruise_speed = cruise_speed;
         }
+        fence_limits(&self.params, &mut self.flight.fence);
         self.loops = loops_of(&self.params);
         let new_cascade = Cascade::new(config);
         if let (Some(state), Some(m), Some(o)) = (self.control.as_mut(), self.last_measurement, self.last_output) {
@@ -238,6 +268,60 @@ impl Pilot {
     /// Sets where home is (paper frame).
     pub fn set_home(&mut self, home: V3) {
         self.flight.home = home;
+    }
+
+    /// Home in the paper frame (DO_SET_HOME moves it).
+    pub fn home(&self) -> V3 {
+        self.flight.home
+    }
+
+    /// How the ground-station identity flies (the link's personality decides).
+    pub fn set_conventions(&mut self, conventions: Conventions) {
+        self.flight.conventions = conventions;
+    }
+
+    /// Simulated seconds per wall-clock second, measured by the shell: client timeouts
+    /// scale with it.
+    pub fn set_speed_factor(&mut self, factor: f64) {
+        if factor.is_finite() {
+            self.flight.limits.speed_factor = factor.clamp(1.0, 1e6);
+        }
+    }
+
+    /// Replaces the mission (switched atomically, also in flight).
+    pub fn set_mission(&mut self, mission: Mission) {
+        let m = self.last_measurement.unwrap_or_default();
+        self.flight.set_mission(mission, self.time(), &m);
+    }
+
+    /// The mission and the progress through it.
+    pub fn mission(&self) -> (&Mission, &Progress) {
+        self.flight.mission()
+    }
+
+    /// Replaces the geofence's zones.
+    pub fn set_fence_zones(&mut self, zones: Vec<Zone>) {
+        self.flight.fence.zones = zones;
+    }
+
+    /// The geofence, and whether it is breached now.
+    pub fn fence(&self) -> (&Fence, bool) {
+        (&self.flight.fence, self.flight.fence_breached())
+    }
+
+    /// Replaces the rally points (paper frame).
+    pub fn set_rally(&mut self, points: Vec<V3>) {
+        self.flight.rally = points;
+    }
+
+    /// What the flight layer reported since the last call (mission progress, failsafes).
+    pub fn take_events(&mut self) -> Vec<Event> {
+        self.flight.take_events()
+    }
+
+    /// True when [`Self::take_events`] has something.
+    pub fn has_events(&self) -> bool {
+        self.flight.has_events()
     }
 }
 

@@ -11,6 +11,7 @@ use crate::estimator::ground_truth::GroundTruth;
 use crate::estimator::StateEstimator;
 use crate::flight::plan::Plan;
 use crate::link::ground::outbox::status_text;
+use crate::link::ground::mission::{self, PlanFiles};
 use crate::link::ground::{Effect, GroundStation, Outbox};
 use crate::link::io::{Inbound, Io, IoConfig};
 use crate::link::personality::Personality;
@@ -54,6 +55,8 @@ pub struct RunOptions {
     pub personality: Personality,
     /// Where MAV_CMD_PREFLIGHT_STORAGE saves the parameters.
     pub params_file: PathBuf,
+    /// Where the mission, fence and rally plans persist (read at start, written on upload).
+    pub plans_dir: PathBuf,
     /// The CPU to pin the lockstep thread to (the plant runs on another): then waits for the
     /// plant always spin. `None`: the OS places it, and spinning is decided as
     /// [`SpinMode::Auto`] does.
@@ -100,6 +103,7 @@ impl Pending {
                 let refused = match effect {
                     Effect::SaveParams { ack, .. } => ground.params_saved(Err(STOPPED.into()), ack),
                     Effect::LoadParams { ack, .. } => ground.params_loaded(pilot, Err(STOPPED.into()), ack),
+                    Effect::SavePlan { .. } => ground.plan_saved(Err(STOPPED.into())),
                 };
                 self.outbox.frames.extend(refused.frames);
             }
@@ -140,6 +144,33 @@ impl Span {
     }
 }
 
+/// The speed factor (simulated over wall time) measured over the last [`SPEED_WINDOW`]:
+/// client timeouts scale with it.
+#[derive(Default)]
+struct SpeedGauge {
+    mark: Option<(Instant, u64)>,
+}
+
+/// How often the speed factor is measured.
+const SPEED_WINDOW: Duration = Duration::from_secs(1);
+
+impl SpeedGauge {
+    /// A new measurement once a window has passed (and simulated time moved forward).
+    fn sample(&mut self, sim_usec: u64) -> Option<f64> {
+        let now = Instant::now();
+        let Some((t0, s0)) = self.mark else {
+            self.mark = Some((now, sim_usec));
+            return None;
+        };
+        let wall = now.duration_since(t0);
+        if wall < SPEED_WINDOW {
+            return None;
+        }
+        self.mark = Some((now, sim_usec));
+        (sim_usec > s0).then(|| (sim_usec - s0) as f64 * 1e-6 / wall.as_secs_f64())
+    }
+}
+
 /// The lockstep thread's state.
 struct Vehicle {
     sim: SimLink,
@@ -167,7 +198,9 @@ impl Vehicle {
             log.row(time_usec, &m, &self.pilot.last_output.unwrap_or_default());
         }
         let mut out = Outbox::default();
+        self.ground.sensors = self.sim.sensor().cloned();
         self.ground.telemetry_due(&self.pilot, time_usec, &mut out);
+        self.ground.after_step(&mut self.pilot, &mut out);
         if self.pilot.has_notices() {
             out.log.extend(self.pilot.take_notices());
         }
@@ -189,6 +222,7 @@ impl Vehicle {
                 Inbound::Frame(f) => self.ground.handle(&mut self.pilot, f),
                 Inbound::ParamsSaved { result, ack } => self.ground.params_saved(result, ack),
                 Inbound::ParamsLoaded { result, ack } => self.ground.params_loaded(&mut self.pilot, result, ack),
+                Inbound::PlanSaved { result } => self.ground.plan_saved(result),
             };
             self.pending.add(out, true);
         }
@@ -218,6 +252,8 @@ pub fn run(opts: RunOptions, stop: Arc<AtomicBool>, mut plant_gone: impl FnMut()
         io.endpoints.join(", ")
     ));
     let log = opts.log.as_deref().map(StepLog::create).transpose()?;
+    let files = PlanFiles { dir: opts.plans_dir.clone(), instance: opts.instance };
+    let plans = files.load().map_err(|e| anyhow::anyhow!("stored plan {e} (fix or delete the file)"))?;
     let mut v = Vehicle {
         sim,
         io,
@@ -229,8 +265,29 @@ pub fn run(opts: RunOptions, stop: Arc<AtomicBool>, mut plant_gone: impl FnMut()
         span: Span::default(),
         sim_time_usec: 0,
     };
+    // SYSTEM_TIME's Unix time: the wall clock, read once here (simulated time 0); the core
+    // adds simulated time to it.
+    if let Ok(now) = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH) {
+        v.ground.unix_start_usec = now.as_micros() as u64;
+    }
+    v.pilot.set_conventions(opts.personality.conventions());
+    v.ground.missions.plans = plans;
+    v.ground.missions.files = Some(files);
+    for kind in mission::TYPES {
+        mission::install(&v.ground, &mut v.pilot, kind);
+    }
+    v.pilot.take_events();
+    let started = Instant::now();
+    let mut speed = SpeedGauge::default();
     let mut last_wall_heartbeat = Instant::now() - WALL_HEARTBEAT * 2;
     while !stop.load(Ordering::Relaxed) {
+        let ticked = v.ground.tick(started.elapsed());
+        if !ticked.is_empty() {
+            v.pending.add(ticked, true);
+        }
+        if let Some(factor) = speed.sample(v.sim_time_usec) {
+            v.pilot.set_speed_factor(factor);
+        }
         let inbox = &v.io.inbox;
         let event = v.sim.poll(&mut v.estimator, POLL_TIMEOUT, || !inbox.is_empty());
         match event {

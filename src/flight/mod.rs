@@ -2,17 +2,40 @@
 //! events. It hands the cascade a [`Command`]: a [`Reference`] for the position loop, an
 //! attitude set point for the attitude loop, or nothing (motors off).
 //!
-//! Phases: disarmed, idle (armed on the ground), take-off, hold (loiter / position), move (a
-//! straight glide to a point: goto, reposition), follow (a trajectory), return to launch, land,
-//! offboard (external set points, with a hold-then-land fallback when they stop). Ground stations
-//! and timed plans both drive it through [`Flight::apply`]; refusals come back as text.
+//! Phases: disarmed, idle (armed on the ground), take-off, hold (loiter, or position mode
+//! driven by sticks), move (a straight glide to a point: goto, reposition), follow (a
+//! trajectory), return to launch (to home or the nearest rally point), land, offboard
+//! (external set points, with a hold-then-land fallback when they stop) and mission
+//! ([`mission`], flown by [`legs`]). Ground stations and timed plans both drive it through
+//! [`Flight::apply`], one handler per [`Action`] ([`actions`]); refusals come back as text.
+//! The geofence ([`geofence`]) is checked on every update while flying. What the ground
+//! stations should hear of (mission progress, failsafes) is queued as [`Event`]s.
+//!
+//! Timeouts against a client's wall-clock cadence (offboard set points, sticks) are
+//! multiplied by the simulation's speed factor ([`FlightLimits::speed_factor`]), as PX4's
+//! SITL does, so that a sped-up simulation does not see a healthy stream as lost.
 
+mod actions;
+pub mod geofence;
+mod legs;
+pub mod mission;
 pub mod path;
 pub mod plan;
+pub mod sticks;
 
 use crate::control::trajectory::{Reference, Trajectory};
 use crate::control::{Measurement, V3};
+pub use legs::{Leg, Yaw};
+pub use mission::Event;
+use mission::{Mission, Progress};
 use path::Path;
+use sticks::{StickLimits, Sticks};
+
+/// Below this height (m) an armed vehicle that has not taken off counts as on the ground.
+pub const GROUND_HEIGHT: f64 = 0.5;
+/// A set point that arrived this long (s of the client's time) before a switch to offboard
+/// is taken as the first one (MAVSDK sends its first set point with the mode change).
+pub const SETPOINT_FRESH: f64 = 0.5;
 
 /// An external set point (offboard / guided), paper frame (North-West-Up).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -44,8 +67,7 @@ pub enum Action {
     },
     /// Hold the current position (loiter).
     Hold,
-    /// Hold the current position in position mode (PX4 POSCTL, ArduCopter POSHOLD): flown as
-    /// a hold, shown as position mode.
+    /// Position mode (PX4 POSCTL, ArduCopter POSHOLD): a hold that the sticks move.
     PositionHold,
     /// Follow a trajectory; its time starts when the action is applied (or at t = 0).
     Follow {
@@ -54,7 +76,7 @@ pub enum Action {
     },
     /// Descend at the landing speed and disarm on touchdown.
     Land,
-    /// Climb to the return altitude, fly home, land.
+    /// Climb to the return altitude, fly home (or to the nearest rally point), land.
     ReturnToLaunch,
     /// Enter offboard: follow external set points (`guided`: ArduPilot's GUIDED, which holds
     /// instead of landing when they stop).
@@ -65,6 +87,19 @@ pub enum Action {
     Setpoint(Setpoint),
     /// Cruise speed for moves, m/s.
     ChangeSpeed(f64),
+    /// The mission mode (PX4 AUTO.MISSION, ArduCopter AUTO): start or resume the mission
+    /// (ArduCopter on the ground waits for [`Action::MissionStart`]).
+    Mission,
+    /// MAV_CMD_MISSION_START: start the mission now, from `first` if given.
+    MissionStart {
+        first: Option<usize>,
+    },
+    /// DO_PAUSE_CONTINUE: pause (`false`: hold) or continue the mission.
+    PauseContinue(bool),
+    /// Make a mission item the current one (in flight the vehicle flies to it).
+    SetCurrent(usize),
+    /// Stick positions (MANUAL_CONTROL, RC_CHANNELS_OVERRIDE).
+    Sticks(Sticks),
 }
 
 /// Legs of a return to launch.
@@ -116,6 +151,10 @@ pub enum Phase {
         hold: Option<V3>,
         yaw: f64,
     },
+    /// Flying the current mission item.
+    Mission {
+        leg: Leg,
+    },
 }
 
 /// The mode a ground station sees (encoded per personality by the link).
@@ -128,6 +167,7 @@ pub enum Mode {
     Offboard,
     Guided,
     Position,
+    Mission,
 }
 
 /// Limits of the automatic phases (PX4 names in the parameter registry).
@@ -143,12 +183,37 @@ pub struct FlightLimits {
     pub accel: f64,
     /// RTL_RETURN_ALT above home, m.
     pub rtl_altitude: f64,
-    /// Set points older than this (s) count as lost (COM_OF_LOSS_T).
+    /// Set points older than this (s of the client's time) count as lost (COM_OF_LOSS_T).
     pub setpoint_timeout: f64,
     /// After losing offboard set points: hold this long (s), then land (COM_OBL_LAND_T).
     pub hold_before_land: f64,
     /// Disarm this long (s) after touchdown (COM_DISARM_LAND).
     pub disarm_after_landing: f64,
+    /// MIS_TAKEOFF_ALT, m: the take-off of a mission started on the ground climbs at least
+    /// this high.
+    pub takeoff_altitude: f64,
+    /// NAV_ACC_RAD, m.
+    pub acceptance_radius: f64,
+    /// NAV_MC_ALT_RAD, m.
+    pub altitude_radius: f64,
+    /// MIS_YAW_TMT, s (negative: wait for the heading as long as it takes).
+    pub yaw_timeout: f64,
+    /// MIS_YAW_ERR, rad.
+    pub yaw_error: f64,
+    /// MPC_YAW_MODE.
+    pub yaw_mode: i32,
+    /// MIS_DIST_1WP, m (0: no limit).
+    pub first_waypoint_distance: f64,
+    /// Full-stick speeds of position mode.
+    pub sticks: StickLimits,
+    /// COM_RC_LOSS_T, s of the client's time.
+    pub stick_timeout: f64,
+    /// COM_FAIL_ACT_T, s: hold this long after losing the sticks, then take the action.
+    pub stick_fail_delay: f64,
+    /// NAV_RC_ACT: 0 keep holding, 1 hold, 2 return, 3 land.
+    pub stick_loss_action: i32,
+    /// Simulated seconds per wall-clock second (≥ 1): scales the client timeouts.
+    pub speed_factor: f64,
 }
 
 impl Default for FlightLimits {
@@ -162,8 +227,36 @@ impl Default for FlightLimits {
             setpoint_timeout: 1.0,
             hold_before_land: 5.0,
             disarm_after_landing: 0.5,
+            takeoff_altitude: 2.5,
+            acceptance_radius: 10.0,
+            altitude_radius: 0.8,
+            yaw_timeout: -1.0,
+            yaw_error: 12f64.to_radians(),
+            yaw_mode: 0,
+            first_waypoint_distance: 900.0,
+            sticks: StickLimits::default(),
+            stick_timeout: 0.5,
+            stick_fail_delay: 5.0,
+            stick_loss_action: 2,
+            speed_factor: 1.0,
         }
     }
+}
+
+impl FlightLimits {
+    /// A timeout against the client's wall clock, in simulated seconds.
+    pub fn client_timeout(&self, seconds: f64) -> f64 {
+        seconds * self.speed_factor.max(1.0)
+    }
+}
+
+/// How the identity on the ground-station links flies (set by the link's personality).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Conventions {
+    /// ArduCopter: AUTO on the ground waits for MISSION_START; PX4 takes off at once.
+    pub mission_waits_for_start: bool,
+    /// ArduCopter: LOITER takes sticks; PX4's AUTO.LOITER does not (POSCTL does).
+    pub sticks_in_hold: bool,
 }
 
 /// What the flight layer asks of the controllers at one instant.
@@ -182,10 +275,19 @@ pub enum Command {
 pub struct Flight {
     pub phase: Phase,
     pub limits: FlightLimits,
+    pub conventions: Conventions,
     /// Home in the paper frame (the local origin by default).
     pub home: V3,
     /// The mode shown while disarmed (what the next take-off enters).
     pub selected: Mode,
+    /// The mission to fly, and where it stands.
+    mission: Mission,
+    progress: Progress,
+    /// The geofence, and whether the vehicle is outside it now.
+    pub fence: geofence::Fence,
+    fence_breached: bool,
+    /// Rally points: return to launch goes to the nearest.
+    pub rally: Vec<V3>,
     /// How a hold shows: [`Mode::Hold`], or [`Mode::Position`] when position mode asked for it.
     hold_as: Mode,
     /// Time the current climb or descent started, and its start height.
@@ -194,8 +296,16 @@ pub struct Flight {
     /// `disarm_after_landing` later).
     touchdown: Option<f64>,
     now: f64,
+    /// Time of the previous update (sticks integrate over it).
+    last_update: f64,
     /// The last set point that arrived outside offboard (MAVSDK sends one with the mode switch).
     pending_setpoint: Option<(Setpoint, f64)>,
+    /// The last sticks and when they came; when a live stream was declared lost.
+    sticks: Option<(Sticks, f64)>,
+    sticks_lost: Option<f64>,
+    /// Where the return to launch under way lands.
+    rtl_target: V3,
+    events: Vec<Event>,
 }
 
 /// Landed: near the ground and nearly still.
@@ -208,13 +318,24 @@ impl Flight {
         Self {
             phase: Phase::Disarmed,
             limits,
+            conventions: Conventions::default(),
             home: V3::zeros(),
             selected: Mode::Hold,
+            mission: Mission::default(),
+            progress: Progress::default(),
+            fence: geofence::Fence::default(),
+            fence_breached: false,
+            rally: Vec::new(),
             hold_as: Mode::Hold,
             ramp: (0.0, 0.0),
             touchdown: None,
             now: 0.0,
+            last_update: 0.0,
             pending_setpoint: None,
+            sticks: None,
+            sticks_lost: None,
+            rtl_target: V3::zeros(),
+            events: Vec::new(),
         }
     }
 
@@ -236,12 +357,37 @@ impl Flight {
             Phase::Land { .. } => Mode::Land,
             Phase::Offboard { guided: true, .. } => Mode::Guided,
             Phase::Offboard { .. } => Mode::Offboard,
+            Phase::Mission { .. } => Mode::Mission,
         }
     }
 
     /// True in the air (any phase but disarmed and idle).
     pub fn flying(&self) -> bool {
         !matches!(self.phase, Phase::Disarmed | Phase::Idle)
+    }
+
+    /// The mission and the progress through it.
+    pub fn mission(&self) -> (&Mission, &Progress) {
+        (&self.mission, &self.progress)
+    }
+
+    /// True while the fence is breached.
+    pub fn fence_breached(&self) -> bool {
+        self.fence_breached
+    }
+
+    /// What happened since the last call.
+    pub fn take_events(&mut self) -> Vec<Event> {
+        std::mem::take(&mut self.events)
+    }
+
+    /// True when [`Self::take_events`] has something.
+    pub fn has_events(&self) -> bool {
+        !self.events.is_empty()
+    }
+
+    fn notice(&mut self, text: String, warning: bool) {
+        self.events.push(Event::Notice { text, warning });
     }
 
     fn path_to(&self, from: V3, to: V3, t: f64) -> Path {
@@ -254,204 +400,36 @@ impl Flight {
             Phase::Hold { target, .. } => target,
             Phase::Offboard { hold: Some(h), .. } => h,
             Phase::Move { path, .. } | Phase::ReturnToLaunch { path, .. } => path.at(self.now, 0.0).position,
+            Phase::Mission { leg } => leg.reference_point(self.now).unwrap_or(m.position),
             _ => m.position,
-        }
-    }
-
-    /// Applies an action at time `t` with the vehicle at `m`. Returns the reason when the
-    /// action does not fit the current phase (the caller refuses it with that text).
-    pub fn apply(&mut self, action: &Action, t: f64, m: &Measurement) -> Result<(), &'static str> {
-        self.now = t;
-        let here = m.position;
-        let yaw = m.euler.z;
-        let on_ground = landed(m);
-        match *action {
-            Action::Arm => {
-                if matches!(self.phase, Phase::Disarmed) {
-                    self.phase = Phase::Idle;
-                }
-            }
-            Action::Disarm => self.phase = Phase::Disarmed,
-            Action::Takeoff { altitude } => self.takeoff(altitude, t, m)?,
-            Action::Goto { .. }
-            | Action::Reposition { .. }
-            | Action::Follow { .. }
-            | Action::Hold
-            | Action::PositionHold
-            | Action::ReturnToLaunch
-                if !self.armed() =>
-            {
-                return match action {
-                    Action::Hold => self.select(Mode::Hold),
-                    Action::PositionHold => self.select(Mode::Position),
-                    _ => Err("not armed"),
-                };
-            }
-            Action::Goto { .. } | Action::Reposition { .. } | Action::Follow { .. } | Action::ReturnToLaunch
-                if matches!(self.phase, Phase::Idle) && here.z < 0.5 =>
-            {
-                return Err("on the ground: take off first");
-            }
-            Action::Hold if matches!(self.phase, Phase::Idle) => self.selected = Mode::Hold,
-            Action::PositionHold if matches!(self.phase, Phase::Idle) => self.selected = Mode::Position,
-            Action::Goto { position, yaw } => self.hold(position, yaw),
-            Action::Reposition { position, yaw: y } => {
-                let from = self.reference_point(m);
-                let guided =
-                    matches!(self.phase, Phase::Offboard { guided: true, .. } | Phase::Move { guided: true, .. });
-                self.phase = Phase::Move { path: self.path_to(from, position, t), yaw: y.unwrap_or(yaw), guided };
-            }
-            Action::Hold | Action::PositionHold => {
-                let mode = if matches!(action, Action::Hold) { Mode::Hold } else { Mode::Position };
-                self.selected = mode;
-                let target = if let Phase::Hold { target, .. } = self.phase { target } else { here };
-                self.hold(target, yaw);
-                self.hold_as = mode;
-            }
-            Action::Follow { trajectory, start_now } => {
-                self.phase = Phase::Follow { trajectory, t0: if start_now { t } else { 0.0 } }
-            }
-            Action::Land => {
-                if on_ground || matches!(self.phase, Phase::Idle) {
-                    return Err("already on the ground");
-                }
-                if !matches!(self.phase, Phase::Land { .. }) {
-                    self.ramp = (t, here.z);
-                    self.phase = Phase::Land { x: here.x, y: here.y, yaw };
-                }
-            }
-            Action::ReturnToLaunch => self.return_to_launch(t, m),
-            Action::Offboard { guided } => {
-                if self.offboard(guided, t, m)? {
-                    return Ok(());
-                }
-            }
-            Action::Setpoint(sp) => self.setpoint(sp, t),
-            Action::ChangeSpeed(v) => {
-                if !(v.is_finite() && v > 0.0) {
-                    return Err("speed must be positive");
-                }
-                self.limits.cruise_speed = v;
-            }
-        }
-        self.adopt_pending_setpoint(t);
-        Ok(())
-    }
-
-    /// Selects the mode to show (and to enter on the next take-off) while not flying.
-    fn select(&mut self, mode: Mode) -> Result<(), &'static str> {
-        self.selected = mode;
-        Ok(())
-    }
-
-    /// Holds `target`: a plain hold (loiter) unless position mode asks otherwise.
-    fn hold(&mut self, target: V3, yaw: f64) {
-        self.phase = Phase::Hold { target, yaw };
-        self.hold_as = Mode::Hold;
-    }
-
-    /// A take-off of `altitude` above the current point (a retry of the same one is fine).
-    fn takeoff(&mut self, altitude: f64, t: f64, m: &Measurement) -> Result<(), &'static str> {
-        if !self.armed() {
-            return Err("not armed");
-        }
-        if !(altitude.is_finite() && altitude > 0.0) {
-            return Err("take-off altitude must be positive");
-        }
-        if let Phase::Takeoff { target, .. } = self.phase {
-            if (target.z - (self.ramp.1 + altitude)).abs() < 1e-6 {
-                return Ok(()); // a retry of the same take-off
-            }
-        }
-        if self.flying() && !matches!(self.phase, Phase::Takeoff { .. }) {
-            return Err("already flying");
-        }
-        let here = m.position;
-        self.ramp = (t, here.z);
-        self.phase = Phase::Takeoff { target: V3::new(here.x, here.y, here.z + altitude), yaw: m.euler.z };
-        Ok(())
-    }
-
-    /// Climb to the return altitude first (a return already under way goes on).
-    fn return_to_launch(&mut self, t: f64, m: &Measurement) {
-        if !matches!(self.phase, Phase::ReturnToLaunch { .. }) {
-            let from = self.reference_point(m);
-            let z = from.z.max(self.home.z + self.limits.rtl_altitude);
-            let path = self.path_to(from, V3::new(from.x, from.y, z), t);
-            self.phase = Phase::ReturnToLaunch { leg: RtlLeg::Climb, path, yaw: m.euler.z };
-        }
-    }
-
-    /// Enters offboard (or GUIDED). `Ok(true)` when done with nothing more to check (only the
-    /// mode to show was selected, or offboard was already on).
-    fn offboard(&mut self, guided: bool, t: f64, m: &Measurement) -> Result<bool, &'static str> {
-        if !self.armed() || (matches!(self.phase, Phase::Idle) && m.position.z < 0.5) {
-            self.selected = if guided { Mode::Guided } else { Mode::Offboard };
-            return Ok(true);
-        }
-        let fresh = self.pending_setpoint.is_some_and(|(_, ts)| t - ts <= 0.5);
-        if let Phase::Offboard { guided: g, .. } = &mut self.phase {
-            *g = guided;
-            return Ok(true);
-        }
-        if !guided && !fresh {
-            return Err("no offboard set point received");
-        }
-        let hold = Some(self.reference_point(m));
-        self.phase = Phase::Offboard { setpoint: None, last: t, guided, hold, yaw: m.euler.z };
-        Ok(false)
-    }
-
-    /// A new external set point: flown in offboard, otherwise kept for the next switch.
-    fn setpoint(&mut self, sp: Setpoint, t: f64) {
-        match &mut self.phase {
-            Phase::Offboard { setpoint, last, hold, .. } => {
-                *setpoint = Some(sp);
-                *last = t;
-                *hold = None;
-            }
-            // Set points may stream before the switch (MAVSDK sends the first one with the
-            // mode change): remember it in a dormant offboard state when flying.
-            _ => self.pending_setpoint = Some((sp, t)),
-        }
-    }
-
-    /// An offboard phase without a set point takes one that arrived just before the switch.
-    fn adopt_pending_setpoint(&mut self, t: f64) {
-        if let (Phase::Offboard { setpoint, last, hold, .. }, Some((sp, ts))) = (&mut self.phase, self.pending_setpoint)
-        {
-            if setpoint.is_none() && t - ts <= 0.5 {
-                *setpoint = Some(sp);
-                *last = ts;
-                *hold = None;
-            }
         }
     }
 
     /// The controllers' command at time `t`, advancing automatic phases.
     pub fn update(&mut self, t: f64, m: &Measurement) -> Command {
         self.now = t;
-        let on_ground = landed(m);
+        let command = self.advance(t, m);
+        self.check_fence(m);
+        self.last_update = t;
+        command
+    }
+
+    fn advance(&mut self, t: f64, m: &Measurement) -> Command {
         match self.phase {
             Phase::Disarmed | Phase::Idle => Command::Off,
             Phase::Takeoff { target, yaw } => {
-                let (t0, z0) = self.ramp;
-                let z = z0 + self.limits.takeoff_speed * (t - t0);
-                if z >= target.z {
+                let (r, done) = self.climb(target, yaw, t);
+                if done {
                     // ArduPilot takes off in GUIDED and stays there; PX4 goes to AUTO.LOITER.
                     if self.selected == Mode::Guided {
                         self.phase = Phase::Offboard { setpoint: None, last: t, guided: true, hold: Some(target), yaw };
                     } else {
                         self.hold(target, yaw);
                     }
-                    Command::Track(Reference::hold(target, yaw))
-                } else {
-                    let mut r = Reference::hold(V3::new(target.x, target.y, z), yaw);
-                    r.velocity.z = self.limits.takeoff_speed;
-                    Command::Track(r)
                 }
+                Command::Track(r)
             }
-            Phase::Hold { target, yaw } => Command::Track(Reference::hold(target, yaw)),
+            Phase::Hold { target, yaw } => self.hold_update(target, yaw, t),
             Phase::Move { path, yaw, guided } => {
                 if path.done(t) {
                     if guided {
@@ -468,12 +446,9 @@ impl Flight {
                 if path.done(t) {
                     match leg {
                         RtlLeg::Climb => {
-                            let home = V3::new(self.home.x, self.home.y, path.to.z);
-                            self.phase = Phase::ReturnToLaunch {
-                                leg: RtlLeg::Return,
-                                path: self.path_to(path.to, home, t),
-                                yaw,
-                            };
+                            let to = V3::new(self.rtl_target.x, self.rtl_target.y, path.to.z);
+                            let path = self.path_to(path.to, to, t);
+                            self.phase = Phase::ReturnToLaunch { leg: RtlLeg::Return, path, yaw };
                         }
                         RtlLeg::Return => {
                             self.ramp = (t, path.to.z);
@@ -483,154 +458,188 @@ impl Flight {
                 }
                 Command::Track(path.at(t, yaw))
             }
-            Phase::Land { x, y, yaw } => {
-                if on_ground {
-                    let since = *self.touchdown.get_or_insert(t);
-                    if t - since >= self.limits.disarm_after_landing {
-                        self.phase = Phase::Disarmed;
-                        self.touchdown = None;
-                        return Command::Off;
-                    }
-                } else {
-                    self.touchdown = None;
-                }
-                let (t0, z0) = self.ramp;
-                let mut r = Reference::hold(V3::new(x, y, z0 - self.limits.land_speed * (t - t0)), yaw);
-                r.velocity.z = -self.limits.land_speed;
-                Command::Track(r)
+            Phase::Land { x, y, yaw } => match self.descend(x, y, yaw, t, m) {
+                Some(r) => Command::Track(r),
+                None => Command::Off,
+            },
+            Phase::Offboard { setpoint, last, guided, hold, yaw } => self.offboard_update(setpoint, last, guided, hold, yaw, t, m),
+            Phase::Mission { leg } => self.mission_update(leg, t, m),
+        }
+    }
+
+    /// The reference of a climb to `target` at the take-off speed (from [`Self::ramp`]), and
+    /// whether it has arrived.
+    fn climb(&self, target: V3, yaw: f64, t: f64) -> (Reference, bool) {
+        let (t0, z0) = self.ramp;
+        let z = z0 + self.limits.takeoff_speed * (t - t0);
+        if z >= target.z {
+            (Reference::hold(target, yaw), true)
+        } else {
+            let mut r = Reference::hold(V3::new(target.x, target.y, z), yaw);
+            r.velocity.z = self.limits.takeoff_speed;
+            (r, false)
+        }
+    }
+
+    /// The reference of a descent over (x, y) at the landing speed; `None` once the vehicle
+    /// has been on the ground for `disarm_after_landing` (it is disarmed then).
+    fn descend(&mut self, x: f64, y: f64, yaw: f64, t: f64, m: &Measurement) -> Option<Reference> {
+        if landed(m) {
+            let since = *self.touchdown.get_or_insert(t);
+            if t - since >= self.limits.disarm_after_landing {
+                self.phase = Phase::Disarmed;
+                self.touchdown = None;
+                return None;
             }
-            Phase::Offboard { setpoint, last, guided, hold, yaw } => {
-                // GUIDED keeps a position target until the next one (ArduCopter); streams of
-                // velocity or attitude set points, and every offboard set point, time out.
-                let persistent = guided && matches!(setpoint, Some(Setpoint::Position { position: Some(_), .. }));
-                let lost = !persistent && t - last > self.limits.setpoint_timeout;
-                if lost || setpoint.is_none() {
-                    let target = hold.unwrap_or(m.position);
-                    if hold.is_none() {
-                        self.phase =
-                            Phase::Offboard { setpoint: None, last, guided, hold: Some(target), yaw: m.euler.z };
+        } else {
+            self.touchdown = None;
+        }
+        let (t0, z0) = self.ramp;
+        let mut r = Reference::hold(V3::new(x, y, z0 - self.limits.land_speed * (t - t0)), yaw);
+        r.velocity.z = -self.limits.land_speed;
+        Some(r)
+    }
+
+    /// True when the hold is position mode's: the sticks move it.
+    fn sticks_move_hold(&self) -> bool {
+        self.hold_as == Mode::Position || self.conventions.sticks_in_hold
+    }
+
+    /// A hold; in position mode the sticks fly it, and losing them holds, then takes the
+    /// stick-loss action.
+    fn hold_update(&mut self, target: V3, yaw: f64, t: f64) -> Command {
+        if !self.sticks_move_hold() {
+            return Command::Track(Reference::hold(target, yaw));
+        }
+        let Some((sticks, at)) = self.sticks else { return Command::Track(Reference::hold(target, yaw)) };
+        if t - at <= self.limits.client_timeout(self.limits.stick_timeout) {
+            self.sticks_lost = None;
+            let dt = (t - self.last_update).clamp(0.0, 0.1);
+            let (v, yaw_rate) = sticks.velocity(yaw, &self.limits.sticks);
+            let (target, yaw) = (target + v * dt, yaw + yaw_rate * dt);
+            self.phase = Phase::Hold { target, yaw };
+            return Command::Track(Reference { position: target, velocity: v, acceleration: V3::zeros(), yaw, yaw_rate });
+        }
+        match self.sticks_lost {
+            None => {
+                self.sticks_lost = Some(t);
+                self.notice("Manual control lost: holding".into(), true);
+            }
+            Some(since) if t - since >= self.limits.stick_fail_delay => {
+                self.sticks = None;
+                self.sticks_lost = None;
+                let hold = Measurement { position: target, ..Default::default() };
+                match self.limits.stick_loss_action {
+                    2 => {
+                        self.notice("Manual control lost: returning".into(), true);
+                        self.return_to_launch(t, &hold);
                     }
-                    if !guided && t - last > self.limits.setpoint_timeout + self.limits.hold_before_land {
-                        self.ramp = (t, m.position.z);
+                    3 => {
+                        self.notice("Manual control lost: landing".into(), true);
+                        self.ramp = (t, target.z);
                         self.phase = Phase::Land { x: target.x, y: target.y, yaw };
                     }
-                    return Command::Track(Reference::hold(target, yaw));
-                }
-                match setpoint.expect("checked above") {
-                    Setpoint::Attitude { euler, thrust } => Command::Attitude { euler, thrust },
-                    Setpoint::Position { position, velocity, yaw: sy, yaw_rate } => {
-                        // Velocity only: track the velocity from where the vehicle is.
-                        let p = position.unwrap_or(m.position);
-                        let v = velocity.unwrap_or_default();
-                        Command::Track(Reference {
-                            position: p,
-                            velocity: v,
-                            acceleration: V3::zeros(),
-                            yaw: sy.unwrap_or(if yaw_rate.is_some() { m.euler.z } else { yaw }),
-                            yaw_rate: yaw_rate.unwrap_or(0.0),
-                        })
-                    }
+                    _ => {}
                 }
             }
+            Some(_) => {}
         }
+        Command::Track(Reference::hold(target, yaw))
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn offboard_update(
+        &mut self,
+        setpoint: Option<Setpoint>,
+        last: f64,
+        guided: bool,
+        hold: Option<V3>,
+        yaw: f64,
+        t: f64,
+        m: &Measurement,
+    ) -> Command {
+        // GUIDED keeps a position target until the next one (ArduCopter); streams of
+        // velocity or attitude set points, and every offboard set point, time out.
+        let persistent = guided && matches!(setpoint, Some(Setpoint::Position { position: Some(_), .. }));
+        let timeout = self.limits.client_timeout(self.limits.setpoint_timeout);
+        let lost = !persistent && t - last > timeout;
+        let Some(sp) = setpoint.filter(|_| !lost) else {
+            let target = hold.unwrap_or(m.position);
+            if hold.is_none() {
+                self.phase = Phase::Offboard { setpoint: None, last, guided, hold: Some(target), yaw: m.euler.z };
+            }
+            if !guided && t - last > timeout + self.limits.hold_before_land {
+                self.ramp = (t, m.position.z);
+                self.phase = Phase::Land { x: target.x, y: target.y, yaw };
+            }
+            return Command::Track(Reference::hold(target, yaw));
+        };
+        match sp {
+            Setpoint::Attitude { euler, thrust } => Command::Attitude { euler, thrust },
+            Setpoint::Position { position, velocity, yaw: sy, yaw_rate } => {
+                // Velocity only: track the velocity from where the vehicle is.
+                Command::Track(Reference {
+                    position: position.unwrap_or(m.position),
+                    velocity: velocity.unwrap_or_default(),
+                    acceleration: V3::zeros(),
+                    yaw: sy.unwrap_or(if yaw_rate.is_some() { m.euler.z } else { yaw }),
+                    yaw_rate: yaw_rate.unwrap_or(0.0),
+                })
+            }
+        }
+    }
+
+    /// The geofence: a breach takes GF_ACTION once, and the fence re-arms inside.
+    fn check_fence(&mut self, m: &Measurement) {
+        if !self.fence.enabled() || !self.flying() || matches!(self.phase, Phase::Land { .. }) {
+            return;
+        }
+        let Some(why) = self.fence.breach(m.position, self.home) else {
+            self.fence_breached = false;
+            return;
+        };
+        if self.fence_breached {
+            return;
+        }
+        self.fence_breached = true;
+        let t = self.now;
+        let what = match self.fence.action {
+            geofence::Action::None => return,
+            geofence::Action::Warning => "warning only",
+            geofence::Action::Hold => {
+                self.hold(m.position, m.euler.z);
+                "holding"
+            }
+            geofence::Action::Return => {
+                // Out of the mission phase first, so that the return does not fly it on.
+                self.hold(m.position, m.euler.z);
+                self.return_to_launch(t, m);
+                "returning"
+            }
+            geofence::Action::Land => {
+                self.ramp = (t, m.position.z);
+                self.phase = Phase::Land { x: m.position.x, y: m.position.y, yaw: m.euler.z };
+                "landing"
+            }
+        };
+        self.pause_mission();
+        self.notice(format!("Geofence breached ({why}): {what}"), true);
     }
 
     /// The simulator restarted: keep the targets, re-anchor ramps on the new clock.
     pub fn rebase(&mut self) {
         self.now = 0.0;
+        self.last_update = 0.0;
         self.ramp.0 = 0.0;
         match self.phase {
             Phase::Takeoff { target, yaw } => self.phase = Phase::Hold { target, yaw },
             Phase::Move { path, yaw, .. } => self.phase = Phase::Hold { target: path.to, yaw },
             Phase::Offboard { ref mut last, .. } => *last = 0.0,
+            Phase::Mission { leg } => self.phase = Phase::Mission { leg: leg.rebased() },
             _ => {}
         }
     }
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn at(z: f64) -> Measurement {
-        Measurement { position: V3::new(0.0, 0.0, z), ..Default::default() }
-    }
-
-    fn track(c: Command) -> Reference {
-        match c {
-            Command::Track(r) => r,
-            other => panic!("expected a reference, got {other:?}"),
-        }
-    }
-
-    #[test]
-    fn takeoff_climbs_at_the_takeoff_speed_then_holds_and_retries_are_idempotent() {
-        let mut f = Flight::new(FlightLimits::default());
-        let m = at(0.0);
-        assert!(f.apply(&Action::Takeoff { altitude: 5.0 }, 0.0, &m).is_err());
-        f.apply(&Action::Arm, 0.0, &m).unwrap();
-        f.apply(&Action::Takeoff { altitude: 5.0 }, 1.0, &m).unwrap();
-        f.apply(&Action::Takeoff { altitude: 5.0 }, 1.4, &at(0.3)).unwrap();
-        let r = track(f.update(3.0, &m));
-        assert!((r.position.z - 2.0).abs() < 1e-12 && r.velocity.z == 1.0);
-        assert_eq!(track(f.update(7.0, &at(5.0))).position.z, 5.0);
-        assert!(matches!(f.phase, Phase::Hold { .. }));
-        assert_eq!(f.mode(), Mode::Hold);
-    }
-
-    #[test]
-    fn landing_disarms_after_touchdown_and_refusals_fit_the_state() {
-        let mut f = Flight::new(FlightLimits::default());
-        assert!(f.apply(&Action::Land, 0.0, &at(0.0)).is_err());
-        f.apply(&Action::Arm, 0.0, &at(0.0)).unwrap();
-        assert!(f.apply(&Action::Reposition { position: V3::new(1.0, 0.0, 2.0), yaw: None }, 0.0, &at(0.0)).is_err());
-        f.apply(&Action::Takeoff { altitude: 2.0 }, 0.0, &at(0.0)).unwrap();
-        f.apply(&Action::Land, 5.0, &at(2.0)).unwrap();
-        assert!(matches!(f.update(5.2, &at(2.0)), Command::Track(_)));
-        // Touchdown at 9 s: still armed until COM_DISARM_LAND (0.5 s) has passed on the ground.
-        assert!(matches!(f.update(9.0, &at(0.0)), Command::Track(_)));
-        assert!(matches!(f.update(9.4, &at(0.0)), Command::Track(_)));
-        assert!(f.armed());
-        assert!(matches!(f.update(9.5, &at(0.0)), Command::Off));
-        assert!(!f.armed());
-    }
-
-    #[test]
-    fn return_to_launch_climbs_returns_and_lands() {
-        let mut f = Flight::new(FlightLimits { rtl_altitude: 10.0, ..Default::default() });
-        let m = Measurement { position: V3::new(20.0, 0.0, 5.0), ..Default::default() };
-        f.apply(&Action::Arm, 0.0, &m).unwrap();
-        f.phase = Phase::Hold { target: m.position, yaw: 0.0 };
-        f.apply(&Action::ReturnToLaunch, 0.0, &m).unwrap();
-        let mut t = 0.0;
-        while t < 60.0 && !matches!(f.phase, Phase::Land { .. }) {
-            f.update(t, &m);
-            t += 0.1;
-        }
-        assert!(matches!(f.phase, Phase::Land { x, y, .. } if x.abs() < 1e-9 && y.abs() < 1e-9), "{:?}", f.phase);
-        assert_eq!(f.mode(), Mode::Land);
-    }
-
-    #[test]
-    fn offboard_needs_a_set_point_and_falls_back_to_hold_then_land() {
-        let mut f = Flight::new(FlightLimits::default());
-        let m = at(5.0);
-        f.apply(&Action::Arm, 0.0, &m).unwrap();
-        f.phase = Phase::Hold { target: m.position, yaw: 0.0 };
-        assert!(f.apply(&Action::Offboard { guided: false }, 1.0, &m).is_err());
-        let sp = Setpoint::Position {
-            position: None,
-            velocity: Some(V3::new(2.0, 0.0, 0.0)),
-            yaw: Some(0.0),
-            yaw_rate: None,
-        };
-        f.apply(&Action::Setpoint(sp), 1.0, &m).unwrap();
-        f.apply(&Action::Offboard { guided: false }, 1.0, &m).unwrap();
-        assert_eq!(track(f.update(1.1, &m)).velocity, V3::new(2.0, 0.0, 0.0));
-        // The stream stops: hold after the timeout, land after the hold time.
-        assert_eq!(track(f.update(2.5, &m)).velocity, V3::zeros());
-        assert_eq!(f.mode(), Mode::Offboard);
-        f.update(8.5, &m);
-        assert_eq!(f.mode(), Mode::Land);
-    }
-}
+mod tests;

@@ -19,7 +19,7 @@
 // frames, REQUEST_AUTOPILOT_CAPABILITIES): they must be understood.
 #![allow(deprecated)]
 
-use crate::flight::Mode;
+use crate::flight::{Conventions, Mode};
 use mavlink::dialects::common::{MavAutopilot, MavProtocolCapability, SET_MODE_DATA};
 use mavlink::MessageData;
 
@@ -66,6 +66,7 @@ impl Personality {
                     Mode::ReturnToLaunch => (4, 5),
                     Mode::Offboard | Mode::Guided => (6, 0),
                     Mode::Position => (3, 0), // POSCTL
+                    Mode::Mission => (4, 4),  // AUTO.MISSION
                 };
                 (main << 16) | (sub << 24)
             }
@@ -75,6 +76,7 @@ impl Personality {
                 Mode::Land => 9,
                 Mode::ReturnToLaunch => 6,
                 Mode::Position => 16, // POSHOLD
+                Mode::Mission => 3,   // AUTO
             },
         }
     }
@@ -88,6 +90,7 @@ impl Personality {
                 (4, 2) => Set(Mode::Takeoff),
                 (4, 6) => Set(Mode::Land),
                 (4, 5) => Set(Mode::ReturnToLaunch),
+                (4, 4) => Set(Mode::Mission),
                 (6, _) => Set(Mode::Offboard),
                 // POSCTL without sticks holds the position. ALTCTL (2) would hold only the
                 // altitude: not flown.
@@ -95,6 +98,7 @@ impl Personality {
                 _ => Unsupported,
             },
             Personality::ArduPilot => match main_or_number {
+                3 => Set(Mode::Mission),
                 4 => Set(Mode::Guided),
                 // BRAKE is flown and shown as LOITER: MAVSDK 4.1 sends BRAKE for hold() but
                 // decodes only LOITER as Hold. ALT_HOLD (2) would hold only the altitude.
@@ -122,6 +126,22 @@ impl Personality {
         match self {
             Personality::Px4 => None,
             Personality::ArduPilot => Some(SET_MODE_DATA::ID as u16),
+        }
+    }
+
+    /// How this identity flies missions and sticks.
+    pub fn conventions(self) -> Conventions {
+        match self {
+            Personality::Px4 => Conventions::default(),
+            Personality::ArduPilot => Conventions { mission_waits_for_start: true, sticks_in_hold: true },
+        }
+    }
+
+    /// The first mission item flown: ArduCopter's item 0 is home.
+    pub fn first_mission_item(self) -> usize {
+        match self {
+            Personality::Px4 => 0,
+            Personality::ArduPilot => 1,
         }
     }
 
@@ -170,7 +190,8 @@ mod tests {
         assert_eq!(p.custom_mode(Mode::Land), 100925440);
         assert_eq!(p.custom_mode(Mode::Offboard), 393216);
         assert_eq!(p.decode_mode(6, 0), ModeRequest::Set(Mode::Offboard));
-        assert_eq!(p.decode_mode(4, 4), ModeRequest::Unsupported);
+        assert_eq!(p.decode_mode(4, 4), ModeRequest::Set(Mode::Mission));
+        assert_eq!(p.decode_mode(4, 8), ModeRequest::Unsupported);
         let a = Personality::ArduPilot;
         assert_eq!(a.decode_mode(17, 0), ModeRequest::Set(Mode::Hold));
         assert_eq!(a.custom_mode(Mode::Guided), 4);

@@ -15,7 +15,9 @@ use crate::estimator::StateEstimator;
 use hil::datagram::{encode_into, for_each_frame};
 use hil::transport::{LockstepSocket, Received, Spin, SpinMode, Waker};
 use hil::Actuation;
-use mavlink::dialects::common::{MavAutopilot, MavMessage, MavModeFlag, MavState, MavType, HEARTBEAT_DATA};
+use mavlink::dialects::common::{
+    MavAutopilot, MavMessage, MavModeFlag, MavState, MavType, HEARTBEAT_DATA, HIL_SENSOR_DATA,
+};
 use mavlink::MavHeader;
 use std::net::SocketAddr;
 use std::time::{Duration, Instant};
@@ -67,6 +69,8 @@ pub struct SimLink {
     sequence: u8,
     /// The last answer: (time_usec, encoded bytes).
     answered: Option<(u64, Vec<u8>)>,
+    /// The last HIL_SENSOR (id 0): the plant's IMU, magnetometer and barometer.
+    sensor: Option<HIL_SENSOR_DATA>,
     last_rx: Option<Instant>,
     last_heartbeat: Option<Instant>,
     last_step: Option<Instant>,
@@ -89,6 +93,7 @@ impl SimLink {
             tx: Vec::with_capacity(128),
             sequence: 0,
             answered: None,
+            sensor: None,
             last_rx: None,
             last_heartbeat: None,
             last_step: None,
@@ -167,7 +172,7 @@ impl SimLink {
         let tally = for_each_frame(
             &self.rx[..n],
             |_, msg| match msg {
-                MavMessage::HIL_SENSOR(s) if s.id == 0 => sensor = Some(s.time_usec),
+                MavMessage::HIL_SENSOR(s) if s.id == 0 => sensor = Some(s),
                 other => estimator.observe(other),
             },
             |_| {},
@@ -178,7 +183,9 @@ impl SimLink {
         }
         let regained = std::mem::take(&mut self.lost);
         let mut event = if regained { SimEvent::LinkRegained } else { SimEvent::Idle };
-        if let Some(time_usec) = sensor {
+        if let Some(s) = sensor {
+            let time_usec = s.time_usec;
+            self.sensor = Some(s);
             event = self.on_sensor(time_usec, received_at, event);
         }
         event
@@ -219,6 +226,11 @@ impl SimLink {
         cached.clear();
         cached.extend_from_slice(&self.tx);
         self.answered = Some((time_usec, cached));
+    }
+
+    /// The plant's last HIL_SENSOR sample (id 0), if one arrived.
+    pub fn sensor(&self) -> Option<&HIL_SENSOR_DATA> {
+        self.sensor.as_ref()
     }
 
     /// True while the plant is silent.

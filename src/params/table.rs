@@ -136,4 +136,23 @@ parameters! {
     COM_OF_LOSS_T: Real32, 1.0, 0.1, 60.0, "s", "Offboard set points older than this count as lost (then hold)";
     COM_OBL_LAND_T: Real32, 5.0, 0.0, 600.0, "s", "After losing offboard: hold this long, then land";
     COM_DISARM_LAND: Real32, 0.5, 0.0, 20.0, "s", "Disarm this long after touchdown";
+    // Missions (PX4 names and defaults).
+    NAV_ACC_RAD: Real32, 10.0, 0.05, 200.0, "m", "Horizontal acceptance radius of a waypoint without its own (item param2)";
+    NAV_MC_ALT_RAD: Real32, 0.8, 0.05, 200.0, "m", "Vertical acceptance radius of a waypoint";
+    MIS_YAW_TMT: Real32, -1.0, -1.0, 20.0, "s", "How long a waypoint waits for its heading (-1 = as long as it takes)";
+    MIS_YAW_ERR: Real32, 12.0, 1.0, 90.0, "deg", "Heading error below which a waypoint's heading counts as reached";
+    MPC_YAW_MODE: Int32, 0.0, 0.0, 4.0, "", "Heading on missions: 0 towards the waypoint, 1 towards home, 2 away from home, 3 along the track, 4 unchanged";
+    MIS_DIST_1WP: Real32, 900.0, 0.0, 10000.0, "m", "A mission whose first waypoint is farther than this from the vehicle is refused (0 = no limit)";
+    // Geofence (off until a fence is uploaded or a distance is set).
+    GF_ACTION: Int32, 2.0, 0.0, 5.0, "", "Geofence breach: 0 none, 1 warning, 2 hold, 3 return, 4 terminate (flown as land), 5 land";
+    GF_MAX_HOR_DIST: Real32, 0.0, 0.0, 100000.0, "m", "Largest horizontal distance from home (0 = no limit)";
+    GF_MAX_VER_DIST: Real32, 0.0, 0.0, 10000.0, "m", "Largest height above home (0 = no limit)";
+    // Manual control (MANUAL_CONTROL, RC_CHANNELS_OVERRIDE) in position mode.
+    MPC_VEL_MANUAL: Real32, 10.0, 0.5, 20.0, "m/s", "Horizontal speed at full stick";
+    MPC_Z_VEL_MAX_UP: Real32, 3.0, 0.5, 8.0, "m/s", "Climb rate at full stick";
+    MPC_Z_VEL_MAX_DN: Real32, 1.5, 0.5, 4.0, "m/s", "Descent rate at full stick";
+    MPC_MAN_Y_MAX: Real32, 150.0, 0.0, 400.0, "deg/s", "Yaw rate at full stick";
+    COM_RC_LOSS_T: Real32, 0.5, 0.0, 35.0, "s", "Sticks older than this (wall time, scaled by the speed factor) count as lost: hold";
+    COM_FAIL_ACT_T: Real32, 5.0, 0.0, 25.0, "s", "After losing the sticks: hold this long, then take NAV_RC_ACT";
+    NAV_RC_ACT: Int32, 2.0, 0.0, 3.0, "", "Stick loss: 0 keep holding, 1 hold, 2 return, 3 land";
 }

@@ -9,10 +9,16 @@ Environment:
   SITL_BIN        the plant binary     (default target/release/sitl)
   SITL_SPEED      simulation speed     (default 2)
   SITL_MAX_TIME   simulated seconds after which the SITL stops itself (default 900)
+
+Every SITL gets its own plans directory (``Sitl.plans_dir``, the ``plans_dir`` fixture):
+``--plans-dir`` (mission/fence/rally plans) and ``--params-save`` point into the test's tmp dir,
+so no test sees another's plans or saved parameters; ``restart_sitl`` starts the same instance
+again on the same directory (persistence tests).
 """
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import signal
@@ -65,11 +71,16 @@ class Sitl:
     stdout_path: Path
     stderr_path: Path
     args: list = field(default_factory=list)
+    workdir: Path = None
+    plans_dir: Path = None
+    extra_args: tuple = ()
 
     @property
     def api_port(self) -> int:
-        """The UDP port the autopilot sends to for this instance (PX4's 14540 + N)."""
-        return 14540 + self.instance
+        """The UDP port the autopilot sends to for this instance: PX4's 14540 + N, and 14549 for
+        every instance past 9 (as PX4's px4-rc.mavlink). Tests of instances > 9 connect to
+        `vehicle_port` instead (udpout), which is unique per instance."""
+        return 14540 + min(self.instance, 9)
 
     @property
     def vehicle_port(self) -> int:
@@ -112,18 +123,30 @@ class Sitl:
             self.proc.wait(timeout=STOP_GRACE_S)
 
 
-def _supports_personality() -> bool:
-    """Whether this autopilot binary has `sim --personality` (added with the GCS work)."""
+@functools.lru_cache(maxsize=None)
+def _sim_help() -> str:
     try:
         r = subprocess.run(
             [str(AUTOPILOT_BIN), "sim", "--help"], capture_output=True, text=True, timeout=10
         )
     except (OSError, subprocess.TimeoutExpired):
-        return False
-    return "--personality" in r.stdout
+        return ""
+    return r.stdout
 
 
-def start_sitl(instance: int, personality: str, workdir: Path, extra_args=()) -> Sitl:
+def _supports_personality() -> bool:
+    """Whether this autopilot binary has `sim --personality` (added with the GCS work)."""
+    return "--personality" in _sim_help()
+
+
+def supports_plans_dir() -> bool:
+    """Whether this autopilot binary has `sim --plans-dir` (added with the mission work)."""
+    return "--plans-dir" in _sim_help()
+
+
+def start_sitl(instance: int, personality: str, workdir: Path, extra_args=(), plans_dir=None) -> Sitl:
+    """Starts `autopilot sim`; its plans and saved parameters live in `plans_dir`
+    (default: a fresh `plans-<instance>` directory under `workdir`)."""
     for b in (AUTOPILOT_BIN, SITL_BIN):
         if not b.is_file() or not os.access(b, os.X_OK):
             pytest.fail(
@@ -152,10 +175,19 @@ def start_sitl(instance: int, personality: str, workdir: Path, extra_args=()) ->
             f"{AUTOPILOT_BIN} has no `sim --personality` option: cannot fly the {personality} personality",
             pytrace=False,
         )
-    args += list(extra_args)
     workdir.mkdir(parents=True, exist_ok=True)
-    stdout_path = workdir / f"autopilot-{instance}-{personality}.stdout"
-    stderr_path = workdir / f"autopilot-{instance}-{personality}.stderr"
+    plans_dir = Path(plans_dir) if plans_dir is not None else workdir / f"plans-{instance}"
+    plans_dir.mkdir(parents=True, exist_ok=True)
+    if supports_plans_dir():
+        args += ["--plans-dir", str(plans_dir)]
+    args += ["--params-save", str(plans_dir / f"params-{instance}.params")]
+    args += list(extra_args)
+    run = 1  # a restart on the same workdir keeps the earlier run's output
+    while (workdir / f"autopilot-{instance}-{personality}{'' if run == 1 else f'-{run}'}.stdout").exists():
+        run += 1
+    stem = f"autopilot-{instance}-{personality}{'' if run == 1 else f'-{run}'}"
+    stdout_path = workdir / f"{stem}.stdout"
+    stderr_path = workdir / f"{stem}.stderr"
     with open(stdout_path, "wb") as out, open(stderr_path, "wb") as err:
         proc = subprocess.Popen(
             args,
@@ -165,7 +197,7 @@ def start_sitl(instance: int, personality: str, workdir: Path, extra_args=()) ->
             stderr=err,
             start_new_session=True,  # its own process group, so a hung run can be killed whole
         )
-    sitl = Sitl(instance, personality, proc, stdout_path, stderr_path, args)
+    sitl = Sitl(instance, personality, proc, stdout_path, stderr_path, args, workdir, plans_dir, tuple(extra_args))
     # Ready when the autopilot has printed its link line (it is then serving the GCS ports).
     deadline = time.monotonic() + STARTUP_TIMEOUT_S
     while time.monotonic() < deadline:
@@ -179,6 +211,12 @@ def start_sitl(instance: int, personality: str, workdir: Path, extra_args=()) ->
         f"autopilot sim did not start within {STARTUP_TIMEOUT_S} s: {' '.join(args)}\n{sitl.tail()}",
         pytrace=False,
     )
+
+
+def restart_sitl(s: Sitl) -> Sitl:
+    """Stops `s` and starts the same instance again with the same options and plans dir."""
+    s.stop()
+    return start_sitl(s.instance, s.personality, s.workdir, s.extra_args, plans_dir=s.plans_dir)
 
 
 @pytest.hookimpl(hookwrapper=True)
@@ -204,3 +242,9 @@ def sitl(request, tmp_path):
         if rep is not None and rep.failed:
             # Shown under "Captured stdout teardown" of the failed test.
             print(f"\nautopilot sim ({' '.join(s.args)}) exit code {s.proc.returncode}\n{s.tail()}")
+
+
+@pytest.fixture
+def plans_dir(sitl):
+    """The SITL's own plans directory (its --plans-dir and --params-save live there)."""
+    return sitl.plans_dir

@@ -29,7 +29,7 @@ use hil::frames::flip_yz;
 use hil::geo::Geodetic;
 use mavlink::dialects::common::{
     MavCmd, MavFrame, MavMessage, MavResult, AUTOPILOT_VERSION_DATA, COMMAND_ACK_DATA, COMMAND_INT_DATA,
-    COMMAND_LONG_DATA, PARAM_VALUE_DATA,
+    COMMAND_LONG_DATA, MISSION_CURRENT_DATA, PARAM_VALUE_DATA,
 };
 use mavlink::MessageData;
 
@@ -169,7 +169,11 @@ fn dispatch(ctx: &mut Ctx, cmd: &Command) -> Ack {
         C::MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES => {
             request_message(ctx, &[AUTOPILOT_VERSION_DATA::ID as f32, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
         }
+        C::MAV_CMD_REQUEST_PROTOCOL_VERSION => request_protocol_version(ctx),
         C::MAV_CMD_PREFLIGHT_STORAGE => return preflight_storage(ctx, p),
+        C::MAV_CMD_MISSION_START => mission_start(ctx, p),
+        C::MAV_CMD_DO_SET_MISSION_CURRENT => set_mission_current(ctx, p),
+        C::MAV_CMD_DO_PAUSE_CONTINUE => pause_continue(ctx, p),
         other => unsupported(ctx, other),
     })
 }
@@ -330,6 +334,8 @@ pub fn request_message(ctx: &mut Ctx, p: &[f32; 7]) -> MavResult {
     } else if id == PARAM_VALUE_DATA::ID {
         let index = (p[1].is_finite() && p[1] >= 0.0).then_some(p[1] as usize).filter(|i| *i < DEFINITIONS.len());
         index.and_then(Param::from_index).map(|param| params::value(ctx.gs.personality, ctx.pilot.params(), param))
+    } else if id == MISSION_CURRENT_DATA::ID {
+        Some(super::mission::current(ctx.gs, ctx.pilot))
     } else {
         builders::build(id, &ctx.gs.view(ctx.pilot))
     };
@@ -343,6 +349,13 @@ pub fn request_message(ctx: &mut Ctx, p: &[f32; 7]) -> MavResult {
             MavResult::MAV_RESULT_DENIED
         }
     }
+}
+
+/// MAV_CMD_REQUEST_PROTOCOL_VERSION: PROTOCOL_VERSION follows the ack (in MAVLink 2, as
+/// every frame of this vehicle).
+pub fn request_protocol_version(ctx: &mut Ctx) -> MavResult {
+    ctx.after.push(builders::protocol_version());
+    MavResult::MAV_RESULT_ACCEPTED
 }
 
 /// MAV_CMD_PREFLIGHT_STORAGE: param1 1 writes the parameters to the parameter file
@@ -361,6 +374,39 @@ pub fn preflight_storage(ctx: &mut Ctx, p: &[f32; 7]) -> Ack {
     };
     ctx.out.effects.push(effect);
     Ack::Later
+}
+
+/// MAV_CMD_MISSION_START: param1 the first item (0 or NaN: the current one). Starts on the
+/// ground too (a take-off first), in both personalities.
+pub fn mission_start(ctx: &mut Ctx, p: &[f32; 7]) -> MavResult {
+    let first = (p[0].is_finite() && p[0] >= 1.0).then_some(p[0] as usize);
+    let result = ctx.run(&Action::MissionStart { first });
+    ctx.after.push(super::mission::current(ctx.gs, ctx.pilot));
+    result
+}
+
+/// MAV_CMD_DO_SET_MISSION_CURRENT: param1 the item; MISSION_CURRENT follows the ack.
+pub fn set_mission_current(ctx: &mut Ctx, p: &[f32; 7]) -> MavResult {
+    if !(p[0].is_finite() && p[0] >= 0.0) {
+        ctx.refuse("DO_SET_MISSION_CURRENT: param1 must be an item number");
+        return MavResult::MAV_RESULT_DENIED;
+    }
+    let result = ctx.run(&Action::SetCurrent(p[0] as usize));
+    ctx.after.push(super::mission::current(ctx.gs, ctx.pilot));
+    result
+}
+
+/// MAV_CMD_DO_PAUSE_CONTINUE: param1 0 pauses the mission (hold), 1 continues it.
+pub fn pause_continue(ctx: &mut Ctx, p: &[f32; 7]) -> MavResult {
+    let resume = match p[0] {
+        0.0 => false,
+        1.0 => true,
+        _ => {
+            ctx.refuse("DO_PAUSE_CONTINUE: param1 must be 0 (pause) or 1 (continue)");
+            return MavResult::MAV_RESULT_DENIED;
+        }
+    };
+    ctx.run(&Action::PauseContinue(resume))
 }
 
 /// Any other command: UNSUPPORTED.

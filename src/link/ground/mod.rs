@@ -5,6 +5,7 @@
 //! * [`commands`]: COMMAND_LONG / COMMAND_INT, one function per MAV_CMD returning its MAV_RESULT;
 //! * [`modes`]: DO_SET_MODE and SET_MODE, decoded by the personality;
 //! * [`setpoints`]: the offboard set-point messages;
+//! * [`services`]: TIMESYNC, MAVLink FTP (refused: no files) and the log protocol (no logs);
 //! * telemetry builders live in [`crate::link::telemetry`].
 //!
 //! Rules every handler keeps, because clients wait seconds for their timeouts otherwise:
@@ -21,11 +22,13 @@
 #![allow(deprecated)]
 
 pub mod commands;
+pub mod mission;
 pub mod modes;
 pub mod outbox;
 pub mod params;
 pub mod services;
 pub mod setpoints;
+pub mod sticks;
 
 #[cfg(test)]
 mod tests;
@@ -40,12 +43,16 @@ use crate::params::ParamStore;
 use crate::pilot::Pilot;
 use commands::Command;
 use hil::geo::{Home, LocalTangentPlane};
-use mavlink::dialects::common::{MavMessage, MavResult, MavSeverity, PING_DATA};
-use mavlink::MavHeader;
+use mavlink::dialects::common::{MavMessage, MavResult, MavSeverity, HIL_SENSOR_DATA, MISSION_CURRENT_DATA, PING_DATA};
+use mavlink::{MavHeader, MessageData};
 use std::path::PathBuf;
 
 /// This vehicle's MAVLink component: the autopilot.
 pub const COMPONENT_ID: u8 = 1;
+
+/// The Unix time at simulated time 0 until the shell sets the wall clock's
+/// ([`GroundStation::unix_start_usec`]): 2024-01-01T00:00:00Z, µs.
+pub const DEFAULT_UNIX_START_USEC: u64 = 1_704_067_200_000_000;
 
 /// The GCS side of the vehicle.
 pub struct GroundStation {
@@ -56,6 +63,17 @@ pub struct GroundStation {
     /// Where MAV_CMD_PREFLIGHT_STORAGE writes and reads the parameters.
     pub params_file: PathBuf,
     pub system_id: u8,
+    /// The Unix time (µs) at simulated time 0, set once by the shell from the wall clock:
+    /// SYSTEM_TIME sends it plus simulated time. [`DEFAULT_UNIX_START_USEC`] until then.
+    pub unix_start_usec: u64,
+    /// The plant's last HIL_SENSOR (set by the shell after each step), for the raw sensor
+    /// messages (HIGHRES_IMU, SCALED_PRESSURE, ALTITUDE).
+    pub sensors: Option<HIL_SENSOR_DATA>,
+    /// The mission, geofence and rally plans and their transfers.
+    pub missions: mission::Missions,
+    /// Wall-clock time since the start, set by the shell ([`Self::tick`]): the mission
+    /// protocol's retries and timeouts run on the client's clock.
+    pub clock: std::time::Duration,
     /// Scratch for [`Self::telemetry_due`].
     due: Vec<u32>,
 }
@@ -83,6 +101,10 @@ impl GroundStation {
             plane: home.plane(),
             params_file,
             system_id: 1,
+            unix_start_usec: DEFAULT_UNIX_START_USEC,
+            sensors: None,
+            missions: mission::Missions::default(),
+            clock: std::time::Duration::ZERO,
             due: Vec::new(),
         }
     }
@@ -94,7 +116,14 @@ impl GroundStation {
 
     /// What the telemetry builders read.
     pub fn view<'a>(&'a self, pilot: &'a Pilot) -> View<'a> {
-        View { pilot, home: &self.home, plane: &self.plane, personality: self.personality }
+        View {
+            pilot,
+            home: &self.home,
+            plane: &self.plane,
+            personality: self.personality,
+            sensors: self.sensors.as_ref(),
+            unix_start_usec: self.unix_start_usec,
+        }
     }
 
     /// The local tangent plane around home.
@@ -154,9 +183,35 @@ impl GroundStation {
                 let reply = PING_DATA { time_usec: p.time_usec, seq: p.seq, target_system, target_component };
                 out.reply(sender.route, MavMessage::PING(reply));
             }
-            ref other => services::handle(self, pilot, sender, other, &mut out),
+            ref other => {
+                let taken = mission::handle(self, pilot, sender, other, &mut out)
+                    || sticks::handle(self, pilot, sender, other, &mut out);
+                if !taken {
+                    services::handle(self, pilot, sender, other, &mut out);
+                }
+            }
+        }
+        if pilot.has_events() {
+            mission::events(self, pilot, &mut out);
         }
         out
+    }
+
+    /// The wall clock moved on (`since_start`): mission transfer retries and timeouts.
+    pub fn tick(&mut self, since_start: std::time::Duration) -> Outbox {
+        self.clock = since_start;
+        let mut out = Outbox::default();
+        if mission::busy(self) {
+            mission::tick(self, &mut out);
+        }
+        out
+    }
+
+    /// After a lockstep step: what the flight layer reported (mission progress, failsafes).
+    pub fn after_step(&mut self, pilot: &mut Pilot, out: &mut Outbox) {
+        if pilot.has_events() {
+            mission::events(self, pilot, out);
+        }
     }
 
     /// A set point for the flight layer (refused with a STATUSTEXT when it does not decode).
@@ -211,7 +266,9 @@ impl GroundStation {
         self.telemetry.due(time_usec, &mut due);
         let view = self.view(pilot);
         for &id in &due {
-            if let Some(m) = builders::build(id, &view) {
+            if id == MISSION_CURRENT_DATA::ID {
+                out.broadcast(mission::current(self, pilot));
+            } else if let Some(m) = builders::build(id, &view) {
                 out.broadcast(m);
             }
         }
@@ -241,6 +298,16 @@ impl GroundStation {
             }
         };
         commands::ack(&mut out, ack.route, ack.command, result, ack.target);
+        out
+    }
+
+    /// The result of an [`Effect::SavePlan`]: only a failure is reported (the upload was
+    /// acknowledged when it completed).
+    pub fn plan_saved(&mut self, saved: Result<(), String>) -> Outbox {
+        let mut out = Outbox::default();
+        if let Err(e) = saved {
+            refuse(&mut out, &format!("saving the plan: {e}"));
+        }
         out
     }
 

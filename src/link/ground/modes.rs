@@ -19,6 +19,7 @@ pub fn action_for(mode: Mode, pilot: &Pilot) -> Action {
         Mode::ReturnToLaunch => Action::ReturnToLaunch,
         Mode::Offboard => Action::Offboard { guided: false },
         Mode::Guided => Action::Offboard { guided: true },
+        Mode::Mission => Action::Mission,
     }
 }
 

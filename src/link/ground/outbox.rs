@@ -96,6 +96,9 @@ pub enum Effect {
     /// Read `path` onto a copy of the parameters and hand the result back to the core
     /// (`GroundStation::params_loaded`), which applies and acknowledges it.
     LoadParams { params: Box<ParamStore>, path: PathBuf, ack: PendingAck },
+    /// Write a plan file atomically (the upload was acknowledged already; a failure is
+    /// reported with a STATUSTEXT, [`crate::link::ground::GroundStation::plan_saved`]).
+    SavePlan { path: PathBuf, text: String },
 }
 
 /// Everything one call of the core produced.

@@ -915,10 +915,10 @@ fn do_set_mode_takes_ardupilot_mode_numbers() {
 fn do_set_mode_of_a_mode_not_flown_is_unsupported_and_a_missing_mode_denied() {
     for personality in BOTH {
         let unsupported: &[(f32, f32)] = match personality {
-            // MANUAL, ALTCTL, AUTO.MISSION, ACRO, STABILIZED.
-            Personality::Px4 => &[(1.0, 0.0), (2.0, 0.0), (4.0, 4.0), (5.0, 0.0), (7.0, 0.0)],
-            // STABILIZE, ACRO, ALT_HOLD, AUTO, CIRCLE.
-            Personality::ArduPilot => &[(0.0, 0.0), (1.0, 0.0), (2.0, 0.0), (3.0, 0.0), (7.0, 0.0)],
+            // MANUAL, ALTCTL, AUTO.FOLLOW_TARGET, ACRO, STABILIZED.
+            Personality::Px4 => &[(1.0, 0.0), (2.0, 0.0), (4.0, 8.0), (5.0, 0.0), (7.0, 0.0)],
+            // STABILIZE, ACRO, ALT_HOLD, FLIP, CIRCLE.
+            Personality::ArduPilot => &[(0.0, 0.0), (1.0, 0.0), (2.0, 0.0), (14.0, 0.0), (7.0, 0.0)],
         };
         let mut rig = Rig::flying(personality);
         for &(main, sub) in unsupported {
@@ -1333,7 +1333,6 @@ fn implemented_but_unsupported_commands_are_unsupported_with_a_status_text() {
         for command in [
             C::MAV_CMD_DO_FLIGHTTERMINATION,
             C::MAV_CMD_NAV_WAYPOINT,
-            C::MAV_CMD_MISSION_START,
             C::MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN,
         ] {
             let out = rig.long(command, p12(1.0, 0.0));

@@ -44,6 +44,7 @@ pub enum Inbound {
     Frame(Incoming),
     ParamsSaved { result: Result<(), String>, ack: PendingAck },
     ParamsLoaded { result: Result<ParamStore, String>, ack: PendingAck },
+    PlanSaved { result: Result<(), String> },
 }
 
 /// What the lockstep thread hands to the shell.
@@ -374,6 +375,10 @@ impl Shell {
                 Effect::LoadParams { params, path, ack } => {
                     Inbound::ParamsLoaded { result: storage::load(*params, &path), ack }
                 }
+                Effect::SavePlan { path, text } => Inbound::PlanSaved {
+                    result: crate::fsutil::write_bytes_atomically(&path, text.as_bytes())
+                        .map_err(|e| format!("{}: {e}", path.display())),
+                },
             };
             // The queue only refuses when the lockstep thread has gone: the ack has no one to go to.
             if inbox.blocking_send(inbound).is_ok() && waker.wake().is_err() {

@@ -4,6 +4,10 @@
 //! is MAVLink's (NED, FRD), converted with `hil::frames`. A builder returns `None` while the
 //! message has nothing to say (no state measured yet).
 
+// PROTOCOL_VERSION is deprecated in the dialect, but clients still ask for it (MAVSDK,
+// QGroundControl, MAVProxy): it must be answered.
+#![allow(deprecated)]
+
 use super::super::personality::Personality;
 use crate::control::Measurement;
 use crate::flight::Mode;
@@ -12,33 +16,47 @@ use crate::pilot::Pilot;
 use hil::frames::{flip_yz, quaternion_ned_frd};
 use hil::geo::{Home, LocalTangentPlane};
 use mavlink::dialects::common::{
-    GpsFixType, MavBatteryFunction, MavBatteryType, MavLandedState, MavMessage, MavModeFlag, MavProtocolCapability,
-    MavState, MavSysStatusSensor, MavType, MavVtolState, ATTITUDE_DATA, ATTITUDE_QUATERNION_DATA,
-    AUTOPILOT_VERSION_DATA, BATTERY_STATUS_DATA, DEBUG_VECT_DATA, EXTENDED_SYS_STATE_DATA, GLOBAL_POSITION_INT_DATA,
-    GPS_RAW_INT_DATA, HEARTBEAT_DATA, HOME_POSITION_DATA, LOCAL_POSITION_NED_DATA, NAMED_VALUE_FLOAT_DATA,
-    SYS_STATUS_DATA, VFR_HUD_DATA,
+    GpsFixType, HighresImuUpdatedFlags, HilSensorUpdatedFlags, MavBatteryFunction, MavBatteryType, MavLandedState,
+    MavMessage, MavModeFlag, MavProtocolCapability, MavState, MavSysStatusSensor, MavType, MavVtolState,
+    ALTITUDE_DATA, ATTITUDE_DATA, ATTITUDE_QUATERNION_DATA, AUTOPILOT_VERSION_DATA, BATTERY_STATUS_DATA,
+    DEBUG_VECT_DATA, EXTENDED_SYS_STATE_DATA, GLOBAL_POSITION_INT_DATA, GPS_GLOBAL_ORIGIN_DATA, GPS_RAW_INT_DATA,
+    HEARTBEAT_DATA, HIGHRES_IMU_DATA, HIL_SENSOR_DATA, HOME_POSITION_DATA, LOCAL_POSITION_NED_DATA,
+    NAMED_VALUE_FLOAT_DATA, PROTOCOL_VERSION_DATA, SCALED_PRESSURE_DATA, SYSTEM_TIME_DATA, SYS_STATUS_DATA,
+    VFR_HUD_DATA,
 };
 use mavlink::MessageData;
 
 /// MAVLink's HEARTBEAT.mavlink_version (always 3).
 const MAVLINK_VERSION: u8 = 3;
 
-/// What the builders read: the pilot, home and the identity.
+/// MAVLink 2, as PROTOCOL_VERSION counts versions (version × 100).
+const MAVLINK_2: u16 = 200;
+/// MAVLink 1: the oldest version understood (frames of both versions are read).
+const MAVLINK_1: u16 = 100;
+
+/// What the builders read: the pilot, home, the identity, the plant's last sensor sample
+/// and the Unix time at which simulated time was 0.
 #[derive(Clone, Copy)]
 pub struct View<'a> {
     pub pilot: &'a Pilot,
     pub home: &'a Home,
     pub plane: &'a LocalTangentPlane,
     pub personality: Personality,
+    /// The last HIL_SENSOR (IMU, magnetometer, barometer) of the plant, if any arrived.
+    pub sensors: Option<&'a HIL_SENSOR_DATA>,
+    /// Unix time at simulated time 0, µs: SYSTEM_TIME is this plus simulated time.
+    pub unix_start_usec: u64,
 }
 
 impl View<'_> {
-    fn time_boot_ms(&self) -> u32 {
-        (self.pilot.time() * 1e3) as u32
+    /// Simulated time of the last step, ms.
+    pub fn time_boot_ms(&self) -> u32 {
+        (self.time_usec() / 1000) as u32
     }
 
-    fn time_usec(&self) -> u64 {
-        (self.pilot.time() * 1e6) as u64
+    /// Simulated time of the last step, µs.
+    pub fn time_usec(&self) -> u64 {
+        (self.pilot.time() * 1e6).round() as u64
     }
 
     fn measurement(&self) -> Option<Measurement> {
@@ -68,6 +86,12 @@ pub fn build(id: u32, v: &View) -> Option<MavMessage> {
         DEBUG_VECT_DATA::ID => rate_setpoint(v),
         NAMED_VALUE_FLOAT_DATA::ID => inertia_estimate(v),
         AUTOPILOT_VERSION_DATA::ID => Some(autopilot_version(v.personality)),
+        PROTOCOL_VERSION_DATA::ID => Some(protocol_version()),
+        SYSTEM_TIME_DATA::ID => Some(system_time(v)),
+        GPS_GLOBAL_ORIGIN_DATA::ID => Some(gps_global_origin(v)),
+        HIGHRES_IMU_DATA::ID => highres_imu(v),
+        SCALED_PRESSURE_DATA::ID => scaled_pressure(v),
+        ALTITUDE_DATA::ID => altitude(v),
         _ => None,
     }
 }
@@ -89,20 +113,32 @@ pub fn heartbeat(pilot: &Pilot, personality: Personality) -> MavMessage {
     })
 }
 
-/// SYS_STATUS: every sensor present and healthy; PREARM_CHECK once a state has arrived.
+/// SYS_STATUS: what this vehicle has. Sensors: gyro, accelerometer, magnetometer and barometer
+/// (the plant's HIL_SENSOR), GPS (HIL_GPS), the simulated battery; controllers: the rate,
+/// attitude and position loops, the motor outputs, the attitude and position estimate (AHRS);
+/// and the pre-arm check. The extended bitmap (recovery system and the like) stays empty: no
+/// such system exists. A sensor is healthy once its data arrives (the IMU, magnetometer and
+/// barometer with the first HIL_SENSOR; GPS, AHRS and the pre-arm check with the first state).
 fn sys_status(v: &View) -> MavMessage {
-    let sensors = MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_3D_GYRO
-        | MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_3D_ACCEL
-        | MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_3D_MAG
-        | MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
-        | MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_GPS
-        | MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
-        | MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
-        | MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
-        | MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
-        | MavSysStatusSensor::MAV_SYS_STATUS_PREARM_CHECK;
-    let health =
-        if v.measurement().is_some() { sensors } else { sensors - MavSysStatusSensor::MAV_SYS_STATUS_PREARM_CHECK };
+    use MavSysStatusSensor as S;
+    let hil_sensor = S::MAV_SYS_STATUS_SENSOR_3D_GYRO
+        | S::MAV_SYS_STATUS_SENSOR_3D_ACCEL
+        | S::MAV_SYS_STATUS_SENSOR_3D_MAG
+        | S::MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE;
+    let with_state = S::MAV_SYS_STATUS_SENSOR_GPS | S::MAV_SYS_STATUS_AHRS | S::MAV_SYS_STATUS_PREARM_CHECK;
+    let always = S::MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
+        | S::MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
+        | S::MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
+        | S::MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
+        | S::MAV_SYS_STATUS_SENSOR_BATTERY;
+    let sensors = hil_sensor | with_state | always;
+    let mut health = always;
+    if v.sensors.is_some() {
+        health |= hil_sensor;
+    }
+    if v.measurement().is_some() {
+        health |= with_state;
+    }
     MavMessage::SYS_STATUS(SYS_STATUS_DATA {
         onboard_control_sensors_present: sensors,
         onboard_control_sensors_enabled: sensors,
@@ -300,10 +336,13 @@ fn inertia_estimate(v: &View) -> Option<MavMessage> {
 }
 
 /// AUTOPILOT_VERSION: COMMAND_INT, the set-point messages, MAVLink 2, the parameter encoding
-/// of the personality, and MISSION_INT (without it MAVSDK disables its mission plugin for the
-/// whole session; the mission protocol itself is not implemented yet).
+/// of the personality, and the mission protocol with the *_INT messages (without MISSION_INT
+/// MAVSDK disables its mission plugin for the whole session) for the mission, fence and rally
+/// plans (QGroundControl downloads fence and rally only when their bits are set).
 pub fn autopilot_version(personality: Personality) -> MavMessage {
     let caps = MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_INT
+        | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+        | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
         | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_COMMAND_INT
         | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET
         | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
@@ -317,4 +356,93 @@ pub fn autopilot_version(personality: Personality) -> MavMessage {
         uid: 0x0A11_0C0D_E000_0001,
         ..Default::default()
     })
+}
+
+/// PROTOCOL_VERSION: MAVLink 2 in use, MAVLink 1 and 2 understood. The git hashes of the
+/// definitions and of the library are unknown: all zeros.
+pub fn protocol_version() -> MavMessage {
+    MavMessage::PROTOCOL_VERSION(PROTOCOL_VERSION_DATA {
+        version: MAVLINK_2,
+        min_version: MAVLINK_1,
+        max_version: MAVLINK_2,
+        spec_version_hash: [0; 8],
+        library_version_hash: [0; 8],
+    })
+}
+
+/// SYSTEM_TIME: time since boot is simulated time; the Unix time is the Unix time at which
+/// simulated time was 0 plus simulated time, so both advance together.
+fn system_time(v: &View) -> MavMessage {
+    MavMessage::SYSTEM_TIME(SYSTEM_TIME_DATA {
+        time_unix_usec: v.unix_start_usec.saturating_add(v.time_usec()),
+        time_boot_ms: v.time_boot_ms(),
+    })
+}
+
+/// GPS_GLOBAL_ORIGIN: the origin of the local frame, which is home (degE7, mm AMSL).
+fn gps_global_origin(v: &View) -> MavMessage {
+    let h = v.home;
+    MavMessage::GPS_GLOBAL_ORIGIN(GPS_GLOBAL_ORIGIN_DATA {
+        latitude: (h.lat * 1e7).round() as i32,
+        longitude: (h.lon * 1e7).round() as i32,
+        altitude: (h.alt * 1e3).round() as i32,
+        time_usec: v.time_usec(),
+    })
+}
+
+/// HIGHRES_IMU: the plant's last HIL_SENSOR as it came (body FRD; m/s², rad/s, gauss, hPa, m,
+/// °C), stamped with its own simulated time. The fields the sample updated are flagged.
+fn highres_imu(v: &View) -> Option<MavMessage> {
+    let s = v.sensors?;
+    let updated = s.fields_updated.difference(HilSensorUpdatedFlags::HIL_SENSOR_UPDATED_RESET).bits();
+    Some(MavMessage::HIGHRES_IMU(HIGHRES_IMU_DATA {
+        time_usec: s.time_usec,
+        xacc: s.xacc,
+        yacc: s.yacc,
+        zacc: s.zacc,
+        xgyro: s.xgyro,
+        ygyro: s.ygyro,
+        zgyro: s.zgyro,
+        xmag: s.xmag,
+        ymag: s.ymag,
+        zmag: s.zmag,
+        abs_pressure: s.abs_pressure,
+        diff_pressure: s.diff_pressure,
+        pressure_alt: s.pressure_alt,
+        temperature: s.temperature,
+        fields_updated: HighresImuUpdatedFlags::from_bits_truncate(updated as u16),
+        id: s.id,
+    }))
+}
+
+/// SCALED_PRESSURE: the barometer of the last HIL_SENSOR (hPa, temperature in c°C); no
+/// differential-pressure temperature (0).
+fn scaled_pressure(v: &View) -> Option<MavMessage> {
+    let s = v.sensors?;
+    Some(MavMessage::SCALED_PRESSURE(SCALED_PRESSURE_DATA {
+        time_boot_ms: (s.time_usec / 1000) as u32,
+        press_abs: s.abs_pressure,
+        press_diff: s.diff_pressure,
+        temperature: (s.temperature * 100.0).round() as i16,
+        temperature_press_diff: 0,
+    }))
+}
+
+/// ALTITUDE, up-positive metres: monotonic is the barometric altitude (the measured AMSL
+/// altitude until a HIL_SENSOR arrived), AMSL, local (the local origin is home) and relative
+/// to home from the measured state. No terrain model and no range sensor: terrain altitude
+/// and bottom clearance are NaN (unknown).
+fn altitude(v: &View) -> Option<MavMessage> {
+    let m = v.measurement()?;
+    let up = m.position.z as f32;
+    let amsl = (v.home.alt + m.position.z) as f32;
+    Some(MavMessage::ALTITUDE(ALTITUDE_DATA {
+        time_usec: v.time_usec(),
+        altitude_monotonic: v.sensors.map_or(amsl, |s| s.pressure_alt),
+        altitude_amsl: amsl,
+        altitude_local: up,
+        altitude_relative: up,
+        altitude_terrain: f32::NAN,
+        bottom_clearance: f32::NAN,
+    }))
 }

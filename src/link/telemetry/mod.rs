@@ -4,21 +4,35 @@
 //! Every stream has a default interval, so clients that never ask (pymavlink scripts) still
 //! get everything. SET_MESSAGE_INTERVAL changes an interval (0 = the default, −1 = off) and
 //! REQUEST_MESSAGE sends one message now. `time_boot_ms` is simulated time, so a client that
-//! estimates the speed factor from it (MAVSDK's Info plugin does) sees the true one.
+//! estimates the speed factor from it (MAVSDK's Info plugin does) sees the true one. The raw
+//! sensor messages (HIGHRES_IMU, SCALED_PRESSURE, ALTITUDE) are off by default ([`OFF`]) and
+//! stream only at the rate a client asks for.
+
+// PROTOCOL_VERSION is deprecated in the dialect, but clients still ask for it (MAVSDK,
+// QGroundControl, MAVProxy): it must be answered.
+#![allow(deprecated)]
 
 pub mod builders;
 
 use mavlink::dialects::common::{
-    ATTITUDE_DATA, ATTITUDE_QUATERNION_DATA, AUTOPILOT_VERSION_DATA, BATTERY_STATUS_DATA, DEBUG_VECT_DATA,
-    EXTENDED_SYS_STATE_DATA, GLOBAL_POSITION_INT_DATA, GPS_RAW_INT_DATA, HEARTBEAT_DATA, HOME_POSITION_DATA,
-    LOCAL_POSITION_NED_DATA, NAMED_VALUE_FLOAT_DATA, SYS_STATUS_DATA, VFR_HUD_DATA,
+    MISSION_CURRENT_DATA,
+    ALTITUDE_DATA, ATTITUDE_DATA, ATTITUDE_QUATERNION_DATA, AUTOPILOT_VERSION_DATA, BATTERY_STATUS_DATA,
+    DEBUG_VECT_DATA, EXTENDED_SYS_STATE_DATA, GLOBAL_POSITION_INT_DATA, GPS_GLOBAL_ORIGIN_DATA, GPS_RAW_INT_DATA,
+    HEARTBEAT_DATA, HIGHRES_IMU_DATA, HOME_POSITION_DATA, LOCAL_POSITION_NED_DATA, NAMED_VALUE_FLOAT_DATA,
+    PROTOCOL_VERSION_DATA, SCALED_PRESSURE_DATA, SYSTEM_TIME_DATA, SYS_STATUS_DATA, VFR_HUD_DATA,
 };
 use mavlink::MessageData;
 
-/// Message ids and default intervals (µs of simulated time).
-pub const DEFAULT_STREAMS: [(u32, i64); 13] = [
+/// The interval of a stream that is off.
+pub const OFF: i64 = -1;
+
+/// Message ids and default intervals (µs of simulated time; [`OFF`]: off until asked for).
+pub const DEFAULT_STREAMS: [(u32, i64); 19] = [
+    // The mission's progress (built by the ground-station core, which holds the plans).
+    (MISSION_CURRENT_DATA::ID, 1_000_000),
     (HEARTBEAT_DATA::ID, 1_000_000),
     (SYS_STATUS_DATA::ID, 1_000_000),
+    (SYSTEM_TIME_DATA::ID, 1_000_000),
     (ATTITUDE_DATA::ID, 50_000),
     (ATTITUDE_QUATERNION_DATA::ID, 50_000),
     (LOCAL_POSITION_NED_DATA::ID, 100_000),
@@ -27,11 +41,17 @@ pub const DEFAULT_STREAMS: [(u32, i64); 13] = [
     (VFR_HUD_DATA::ID, 250_000),
     (EXTENDED_SYS_STATE_DATA::ID, 1_000_000),
     (HOME_POSITION_DATA::ID, 2_000_000),
+    // The origin of the local frame never moves: rarely.
+    (GPS_GLOBAL_ORIGIN_DATA::ID, 10_000_000),
     (BATTERY_STATUS_DATA::ID, 1_000_000),
     // The controller's own view: ν2d (DEBUG_VECT "RATE_SP") and an adaptive estimate
     // (NAMED_VALUE_FLOAT "EST_IYY").
     (DEBUG_VECT_DATA::ID, 100_000),
     (NAMED_VALUE_FLOAT_DATA::ID, 100_000),
+    // The raw sensors, on request.
+    (HIGHRES_IMU_DATA::ID, OFF),
+    (SCALED_PRESSURE_DATA::ID, OFF),
+    (ALTITUDE_DATA::ID, OFF),
 ];
 
 /// The shortest interval a client may ask for (1 kHz of simulated time).
@@ -39,7 +59,7 @@ pub const MIN_INTERVAL_US: i64 = 1_000;
 
 /// True for the messages this autopilot can send on request.
 pub fn can_send(id: u32) -> bool {
-    DEFAULT_STREAMS.iter().any(|(m, _)| *m == id) || id == AUTOPILOT_VERSION_DATA::ID
+    DEFAULT_STREAMS.iter().any(|(m, _)| *m == id) || id == AUTOPILOT_VERSION_DATA::ID || id == PROTOCOL_VERSION_DATA::ID
 }
 
 fn default_interval(id: u32) -> Option<i64> {
@@ -74,14 +94,15 @@ impl Default for Telemetry {
 }
 
 impl Telemetry {
-    /// SET_MESSAGE_INTERVAL: `interval_us` 0 = default, −1 (any negative) = off, > 0 = that
-    /// interval (at least [`MIN_INTERVAL_US`]). False for a message that does not stream.
+    /// SET_MESSAGE_INTERVAL: `interval_us` 0 = default (off for the streams off by default),
+    /// −1 (any negative) = off, > 0 = that interval (at least [`MIN_INTERVAL_US`]). False for a
+    /// message that does not stream.
     pub fn set_interval(&mut self, id: u32, interval_us: i64) -> bool {
         let Some(default) = default_interval(id) else { return false };
         let Some(s) = self.streams.iter_mut().find(|s| s.id == id) else { return false };
         s.interval = match interval_us {
             0 => default,
-            i if i < 0 => -1,
+            i if i < 0 => OFF,
             i => i.max(MIN_INTERVAL_US),
         };
         s.next = None;
@@ -135,10 +156,15 @@ mod tests {
         v
     }
 
+    /// The streams that are on by default.
+    fn on_by_default() -> usize {
+        DEFAULT_STREAMS.iter().filter(|(_, i)| *i > 0).count()
+    }
+
     #[test]
     fn streams_run_at_their_intervals_of_simulated_time() {
         let mut t = Telemetry::default();
-        assert_eq!(due(&mut t, 0).len(), DEFAULT_STREAMS.len());
+        assert_eq!(due(&mut t, 0).len(), on_by_default());
         let mut attitude = 0;
         let mut heartbeat = 0;
         for k in 1..=2000u64 {
@@ -162,6 +188,39 @@ mod tests {
         assert!(!t.set_interval(AUTOPILOT_VERSION_DATA::ID, 1000));
         assert!(!t.set_interval(9999, 1000));
         assert!(can_send(AUTOPILOT_VERSION_DATA::ID) && !can_send(9999));
+        assert!(can_send(PROTOCOL_VERSION_DATA::ID) && can_send(HIGHRES_IMU_DATA::ID));
+    }
+
+    #[test]
+    fn the_raw_sensor_streams_are_off_until_asked_for_at_any_rate() {
+        let mut t = Telemetry::default();
+        for id in [HIGHRES_IMU_DATA::ID, SCALED_PRESSURE_DATA::ID, ALTITUDE_DATA::ID] {
+            assert_eq!(t.interval(id), OFF);
+            assert!(can_send(id));
+        }
+        assert!(!due(&mut t, 0).contains(&HIGHRES_IMU_DATA::ID));
+        // 50 Hz of simulated time: at 0, 20 ms, 40 ms; not at 10 ms.
+        assert!(t.set_interval(HIGHRES_IMU_DATA::ID, 20_000));
+        assert_eq!(t.interval(HIGHRES_IMU_DATA::ID), 20_000);
+        let sent: Vec<u64> =
+            (0..=40u64).map(|ms| ms * 1000).filter(|&at| due(&mut t, at).contains(&HIGHRES_IMU_DATA::ID)).collect();
+        assert_eq!(sent, vec![0, 20_000, 40_000]);
+        // 0 = the default, which is off.
+        assert!(t.set_interval(HIGHRES_IMU_DATA::ID, 0));
+        assert_eq!(t.interval(HIGHRES_IMU_DATA::ID), OFF);
+        assert!((41..200u64).all(|ms| !due(&mut t, ms * 1000).contains(&HIGHRES_IMU_DATA::ID)));
+    }
+
+    #[test]
+    fn system_time_streams_at_one_hertz_and_the_global_origin_every_ten_seconds() {
+        let mut t = Telemetry::default();
+        let (mut system_time, mut origin) = (0, 0);
+        for ms in 0..20_000u64 {
+            let ids = due(&mut t, ms * 1000);
+            system_time += ids.iter().filter(|&&i| i == SYSTEM_TIME_DATA::ID).count();
+            origin += ids.iter().filter(|&&i| i == GPS_GLOBAL_ORIGIN_DATA::ID).count();
+        }
+        assert_eq!((system_time, origin), (20, 2));
     }
 
     #[test]
@@ -170,6 +229,6 @@ mod tests {
         due(&mut t, 0);
         due(&mut t, 5_000_000);
         t.rebase();
-        assert_eq!(due(&mut t, 0).len(), DEFAULT_STREAMS.len());
+        assert_eq!(due(&mut t, 0).len(), on_by_default());
     }
 }
