@@ -203,7 +203,11 @@ fn run_options(v: &VehicleArgs, plant: std::net::SocketAddr) -> anyhow::Result<r
             .ok_or_else(|| anyhow::anyhow!("--personality {}: use px4 or ardupilot", v.personality))?,
         params_file: v.params_save.clone(),
         plans_dir: v.plans_dir.clone().unwrap_or_else(|| {
-            v.params_save.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(std::path::Path::new(".")).to_path_buf()
+            v.params_save
+                .parent()
+                .filter(|d| !d.as_os_str().is_empty())
+                .unwrap_or(std::path::Path::new("."))
+                .to_path_buf()
         }),
         lockstep_cpu: None,
     })

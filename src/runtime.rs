@@ -10,8 +10,8 @@
 use crate::estimator::ground_truth::GroundTruth;
 use crate::estimator::StateEstimator;
 use crate::flight::plan::Plan;
-use crate::link::ground::outbox::status_text;
 use crate::link::ground::mission::{self, PlanFiles};
+use crate::link::ground::outbox::status_text;
 use crate::link::ground::{Effect, GroundStation, Outbox};
 use crate::link::io::{Inbound, Io, IoConfig};
 use crate::link::personality::Personality;
@@ -69,6 +69,14 @@ pub fn say(line: &str) {
     if writeln!(out, "{line}").and_then(|()| out.flush()).is_err() {
         tracing::debug!("stdout is closed");
     }
+}
+
+/// The wall clock as Unix time, µs: read once at start, as SYSTEM_TIME's Unix time at simulated
+/// time 0 (the core adds simulated time to it). Before 1970: the core's fixed default.
+fn unix_time_usec() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(crate::link::ground::DEFAULT_UNIX_START_USEC, |d| d.as_micros() as u64)
 }
 
 /// Frames waiting for the I/O thread.
@@ -265,11 +273,7 @@ pub fn run(opts: RunOptions, stop: Arc<AtomicBool>, mut plant_gone: impl FnMut()
         span: Span::default(),
         sim_time_usec: 0,
     };
-    // SYSTEM_TIME's Unix time: the wall clock, read once here (simulated time 0); the core
-    // adds simulated time to it.
-    if let Ok(now) = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH) {
-        v.ground.unix_start_usec = now.as_micros() as u64;
-    }
+    v.ground.unix_start_usec = unix_time_usec();
     v.pilot.set_conventions(opts.personality.conventions());
     v.ground.missions.plans = plans;
     v.ground.missions.files = Some(files);

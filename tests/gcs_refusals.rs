@@ -211,7 +211,9 @@ fn ground_command_refusals(g: &mut Gcs) {
     // Commands that do not fit the state: DENIED; unknown ones: UNSUPPORTED.
     assert_eq!(g.command(MAV_CMD_NAV_TAKEOFF, [f32::NAN; 7]), MAV_RESULT_DENIED);
     assert_eq!(g.command(MAV_CMD_NAV_LAND, [f32::NAN; 7]), MAV_RESULT_DENIED);
-    assert_eq!(g.command(MAV_CMD_DO_SET_MODE, [1.0, 4.0, 4.0, 0.0, 0.0, 0.0, 0.0]), MAV_RESULT_UNSUPPORTED);
+    // AUTO.MISSION without a mission: DENIED; AUTO.FOLLOW_TARGET is not flown: UNSUPPORTED.
+    assert_eq!(g.command(MAV_CMD_DO_SET_MODE, [1.0, 4.0, 4.0, 0.0, 0.0, 0.0, 0.0]), MAV_RESULT_DENIED);
+    assert_eq!(g.command(MAV_CMD_DO_SET_MODE, [1.0, 4.0, 8.0, 0.0, 0.0, 0.0, 0.0]), MAV_RESULT_UNSUPPORTED);
     assert_eq!(g.command(MAV_CMD_SET_MESSAGE_INTERVAL, [9999.0, 1e5, 0.0, 0.0, 0.0, 0.0, 0.0]), MAV_RESULT_DENIED);
     assert_eq!(g.command(MAV_CMD_DO_FLIGHTTERMINATION, [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]), MAV_RESULT_UNSUPPORTED);
     // A command id the dialect does not know at all still gets an UNSUPPORTED ack (raw id).

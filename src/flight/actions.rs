@@ -172,7 +172,8 @@ impl Flight {
         }
         let from = self.reference_point(m);
         let distance = |p: &V3| (p.x - from.x).hypot(p.y - from.y);
-        self.rtl_target = self.rally.iter().copied().min_by(|a, b| distance(a).total_cmp(&distance(b))).unwrap_or(self.home);
+        self.rtl_target =
+            self.rally.iter().copied().min_by(|a, b| distance(a).total_cmp(&distance(b))).unwrap_or(self.home);
         let z = from.z.max(self.home.z + self.limits.rtl_altitude);
         let path = self.path_to(from, V3::new(from.x, from.y, z), t);
         self.phase = Phase::ReturnToLaunch { leg: RtlLeg::Climb, path, yaw: m.euler.z };
@@ -259,7 +260,9 @@ impl Flight {
             self.selected = Mode::Mission;
         }
         self.set_state(State::Active);
-        if on_ground && !matches!(self.mission.items.get(self.progress.current), Some(super::mission::Item::Takeoff { .. })) {
+        if on_ground
+            && !matches!(self.mission.items.get(self.progress.current), Some(super::mission::Item::Takeoff { .. }))
+        {
             self.begin_takeoff_leg(t, m);
         } else {
             self.begin_item(t, m);

@@ -130,7 +130,10 @@ mod tests {
         assert_eq!(f.breach(V3::new(14.0, 0.0, 5.0), home), None);
         assert_eq!(f.breach(V3::new(12.0, 9.1, 5.0), home), Some("beyond GF_MAX_HOR_DIST"));
         assert_eq!(f.breach(V3::new(0.0, 0.0, 20.5), home), Some("above GF_MAX_VER_DIST"));
-        let f = Fence { zones: vec![square(true), Zone::Circle { center: [5.0, 5.0], radius: 1.0, inclusion: false }], ..Default::default() };
+        let f = Fence {
+            zones: vec![square(true), Zone::Circle { center: [5.0, 5.0], radius: 1.0, inclusion: false }],
+            ..Default::default()
+        };
         assert_eq!(f.breach(V3::new(2.0, 2.0, 5.0), home), None);
         assert_eq!(f.breach(V3::new(5.0, 5.5, 5.0), home), Some("inside an exclusion zone"));
         assert_eq!(f.breach(V3::new(-1.0, 2.0, 5.0), home), Some("outside the inclusion zones"));

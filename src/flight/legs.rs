@@ -37,7 +37,7 @@ pub struct Yaw {
 impl Yaw {
     pub fn at(&self, t: f64) -> f64 {
         let step = YAW_SLEW_RATE * (t - self.t0).max(0.0);
-        self.from + wrap(self.to - self.from).clamp(-step, step)
+        wrap(self.from + wrap(self.to - self.from).clamp(-step, step))
     }
 }
 
@@ -80,9 +80,12 @@ impl Leg {
     /// going.
     pub fn rebased(&self) -> Self {
         match *self {
-            Leg::Fly { path, yaw, then, .. } => {
-                Leg::Fly { path: Path { from: path.to, t0: 0.0, ..path }, yaw: Yaw { t0: 0.0, ..yaw }, then, arrived: None }
-            }
+            Leg::Fly { path, yaw, then, .. } => Leg::Fly {
+                path: Path { from: path.to, t0: 0.0, ..path },
+                yaw: Yaw { t0: 0.0, ..yaw },
+                then,
+                arrived: None,
+            },
             Leg::Wait { target, yaw, until } => Leg::Wait { target, yaw, until: until.map(|_| 0.0) },
             other => other,
         }
@@ -336,6 +339,6 @@ mod tests {
         let y = Yaw { from: 3.0, to: -3.0, t0: 0.0, fixed: false };
         // The short way from 3 to −3 rad crosses π (+0.28 rad), reached after 0.36 s.
         assert!(y.at(0.1) > 3.0);
-        assert!((wrap(y.at(1.0)) + 3.0).abs() < 1e-12);
+        assert!((y.at(1.0) + 3.0).abs() < 1e-12, "and stays wrapped");
     }
 }

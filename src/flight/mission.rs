@@ -156,7 +156,8 @@ mod tests {
 
     #[test]
     fn the_first_leg_skips_home_and_non_flying_items() {
-        let wp = |x: f64| Item::Waypoint { at: Target::at(V3::new(x, 0.0, 5.0)), hold: 0.0, acceptance: None, yaw: None };
+        let wp =
+            |x: f64| Item::Waypoint { at: Target::at(V3::new(x, 0.0, 5.0)), hold: 0.0, acceptance: None, yaw: None };
         let m = Mission { items: vec![wp(0.0), Item::ChangeSpeed(3.0), wp(9.0)], first: 1 };
         assert_eq!(m.first_target().unwrap().horizontal, Some([9.0, 0.0]));
         assert!(!m.is_empty());

@@ -462,7 +462,9 @@ impl Flight {
                 Some(r) => Command::Track(r),
                 None => Command::Off,
             },
-            Phase::Offboard { setpoint, last, guided, hold, yaw } => self.offboard_update(setpoint, last, guided, hold, yaw, t, m),
+            Phase::Offboard { setpoint, last, guided, hold, yaw } => {
+                self.offboard_update(setpoint, last, guided, hold, yaw, t, m)
+            }
             Phase::Mission { leg } => self.mission_update(leg, t, m),
         }
     }
@@ -518,7 +520,13 @@ impl Flight {
             let (v, yaw_rate) = sticks.velocity(yaw, &self.limits.sticks);
             let (target, yaw) = (target + v * dt, yaw + yaw_rate * dt);
             self.phase = Phase::Hold { target, yaw };
-            return Command::Track(Reference { position: target, velocity: v, acceleration: V3::zeros(), yaw, yaw_rate });
+            return Command::Track(Reference {
+                position: target,
+                velocity: v,
+                acceleration: V3::zeros(),
+                yaw,
+                yaw_rate,
+            });
         }
         match self.sticks_lost {
             None => {

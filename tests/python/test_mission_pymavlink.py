@@ -58,6 +58,32 @@ def force_mavlink2(conn):
     return conn
 
 
+# pymavlink 2.4.50's dialects predate the opaque ids (MISSION_ACK.opaque_id, MISSION_COUNT.opaque_id,
+# MISSION_CURRENT.mission_id/fence_id/rally_points_id): they are read from the frame's payload.
+# Offsets follow MAVLink 2 wire order (base fields by size, then extensions as declared).
+EXT_U32 = {
+    "MISSION_ACK": {"opaque_id": 4},
+    "MISSION_COUNT": {"opaque_id": 5},
+    "MISSION_CURRENT": {"mission_id": 6, "fence_id": 10, "rally_points_id": 14},
+}
+
+
+def add_extension_ids(msg):
+    fields = EXT_U32.get(msg.get_type())
+    if not fields:
+        return msg
+    buf = msg.get_msgbuf()
+    if buf[0] == 0xFD:
+        payload = bytes(buf[10:10 + buf[1]])
+    else:  # MAVLink 1 carries no extensions
+        payload = b""
+    payload = payload + bytes(32)
+    for name, off in fields.items():
+        if not hasattr(msg, name):
+            setattr(msg, name, struct.unpack_from("<I", payload, off)[0])
+    return msg
+
+
 def same_f32(a: float, b: float) -> bool:
     return f32_bits(a) == f32_bits(b) or (math.isnan(a) and math.isnan(b))
 
@@ -173,6 +199,7 @@ class Gcs(Vehicle):
         if msg is None or msg.get_srcSystem() != 1:
             return msg
         t = msg.get_type()
+        add_extension_ids(msg)
         if t == "STATUSTEXT":
             self.st_log.append((time.monotonic(), msg.text))
         elif t == "MISSION_CURRENT":
@@ -232,7 +259,7 @@ class Gcs(Vehicle):
         Returns (ack or None, [requested seqs])."""
         self.drain()
         n = len(items) if count is None else count
-        self.conn.mav.mission_count_send(1, 1, n, mission_type, 0)
+        self.conn.mav.mission_count_send(1, 1, n, mission_type)
         requests = []
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
@@ -294,7 +321,7 @@ class Gcs(Vehicle):
                 x, y = got.x, got.y
             items.append(Item(got.command, got.frame, got.param1, got.param2, got.param3, got.param4,
                               x, y, got.z, got.autocontinue))
-        self.conn.mav.mission_ack_send(1, 1, mavlink.MAV_MISSION_ACCEPTED, mission_type, 0)
+        self.conn.mav.mission_ack_send(1, 1, mavlink.MAV_MISSION_ACCEPTED, mission_type)
         return items, cnt
 
     def clear(self, mission_type):
@@ -409,7 +436,8 @@ def test_protocol_round_trips(sitl, gcs):
                         f"expected NOT_STARTED(2) / 0")
 
     # Legacy MISSION_ITEM upload of a second plan, downloaded with ITEM_INT.
-    plan2 = [pos(mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 4.0), wp(-8, 6, 4.0, p2=2.0), cmd_item(mavlink.MAV_CMD_NAV_LAND)]
+    plan2 = [pos(mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 4.0, frame=F_REL), wp(-8, 6, 4.0, frame=F_REL, p2=2.0),
+             pos(mavlink.MAV_CMD_NAV_LAND, -8, 6, 0.0, frame=F_GLOBAL, p4=0.0)]
     ack2 = g.upload_ok(plan2, legacy=True)
     items, _ = g.download(MISSION)
     if d := plans_differ(plan2, items, legacy=True):
@@ -595,7 +623,7 @@ def test_abandoned_and_interrupted_uploads(sitl, gcs):
     # Abandoned after 2 items: re-requests every 250 ms wall, OPERATION_CANCELLED after 5 s.
     new = [wp(5, 5), wp(6, 6), wp(7, 7), wp(8, 8)]
     g.drain()
-    g.conn.mav.mission_count_send(1, 1, len(new), MISSION, 0)
+    g.conn.mav.mission_count_send(1, 1, len(new), MISSION)
     for s in (0, 1):
         r = g.take(("MISSION_REQUEST_INT",), lambda m: m.seq == s, 2)
         assert r is not None, f"abandoned upload: no MISSION_REQUEST_INT({s})"
@@ -623,8 +651,10 @@ def test_abandoned_and_interrupted_uploads(sitl, gcs):
     if seqs != {2} or not (0.15 <= median <= 0.4) or len(rerequests) < 10:
         failures.append(f"abandoned upload: {len(rerequests)} re-requests of {sorted(seqs)}, median gap {median:.3f} s "
                         f"(contract: seq 2 every 250 ms wall)")
-    if not g.statustext_since(t_last):
-        failures.append("abandoned upload: no STATUSTEXT")
+    try:
+        g.wait(lambda: g.statustext_since(t_last), 2, "")
+    except AssertionError:
+        failures.append("abandoned upload: no STATUSTEXT with the OPERATION_CANCELLED")
     after, _ = g.download()
     if d := plans_differ(before, after):
         failures.append(f"abandoned upload changed the plan: {d}")
@@ -634,13 +664,13 @@ def test_abandoned_and_interrupted_uploads(sitl, gcs):
     # Another client's MISSION_COUNT while one upload is in progress: DENIED to it, ours goes on.
     other = Gcs(sitl, source_system=200, source_component=190).connect()
     try:
-        plan = [pos(mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 3.0), wp(3, 4, 3.0), cmd_item(mavlink.MAV_CMD_NAV_LAND)]
+        plan = [pos(mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 3.0), wp(3, 4, 3.0), pos(mavlink.MAV_CMD_NAV_LAND, 3, 4, 0.0)]
         g.drain()
-        g.conn.mav.mission_count_send(1, 1, len(plan), MISSION, 0)
+        g.conn.mav.mission_count_send(1, 1, len(plan), MISSION)
         r = g.take(("MISSION_REQUEST_INT",), lambda m: m.seq == 0, 2)
         assert r is not None, "interrupted upload: no MISSION_REQUEST_INT(0)"
         other.drain()
-        other.conn.mav.mission_count_send(1, 1, 2, MISSION, 0)
+        other.conn.mav.mission_count_send(1, 1, 2, MISSION)
         oack = other.take(("MISSION_ACK", "MISSION_REQUEST_INT", "MISSION_REQUEST"), timeout=3)
         if oack is None or oack.get_type() != "MISSION_ACK" or oack.type != mavlink.MAV_MISSION_DENIED:
             failures.append(f"second client's MISSION_COUNT during an upload: got "
@@ -821,9 +851,10 @@ def test_raw_mission_flight(sitl, gcs):
     if not camera_text:
         failures.append(f"no STATUSTEXT about the skipped IMAGE_START_CAPTURE item (statustext: {g.statustext_since(t_start)})")
     # DO_SET_HOME(1) at B: HOME_POSITION moved to B.
-    home = g.last.get("HOME_POSITION")
+    g.command_long(mavlink.MAV_CMD_REQUEST_MESSAGE, mavlink.MAVLINK_MSG_ID_HOME_POSITION)
+    home = g.wait_msg("HOME_POSITION", timeout=3, what="after REQUEST_MESSAGE(242)", fail=False)
     if home is None:
-        failures.append("no HOME_POSITION streamed")
+        failures.append("no HOME_POSITION for REQUEST_MESSAGE(242)")
     else:
         hn, he = ne_offset(HOME_LAT, HOME_LON, home.latitude * 1e-7, home.longitude * 1e-7)
         if math.hypot(hn - B[0], he - B[1]) > 1.5:
@@ -837,6 +868,9 @@ def test_raw_mission_flight(sitl, gcs):
     except AssertionError as ex:
         failures.append(str(ex))
     print(f"reached {reached_seqs()}; passes A {pa} B {pb}; statustext {g.statustext_since(t_start)}", flush=True)
+    if failures:
+        for (t, n, e, alt, h, seq, sp) in track[::5]:
+            print(f"  t={t / 1000:6.2f} N={n:6.2f} E={e:6.2f} alt={alt:5.2f} hdg={h:5.1f} seq={seq} v={sp:.2f}")
     assert not failures, f"{len(failures)} mismatch(es):\n" + "\n".join(failures) + f"\n{g.describe()}"
 
 
@@ -846,11 +880,15 @@ def test_geofence_breach_holds(sitl, gcs):
     sys_status = lambda: g.last["SYS_STATUS"]
     GF = mavlink.MAV_SYS_STATUS_GEOFENCE
     g.upload_ok([pos(mavlink.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION, 0, 0, 0.0, frame=F_GLOBAL, p1=100.0, p4=0.0)], FENCE)
-    g.wait(lambda: sys_status().onboard_control_sensors_present & GF and sys_status().onboard_control_sensors_enabled & GF
-           and sys_status().onboard_control_sensors_health & GF, 5,
-           lambda: f"SYS_STATUS geofence bit present, enabled and healthy with a fence (present "
-                   f"{sys_status().onboard_control_sensors_present:#x} enabled {sys_status().onboard_control_sensors_enabled:#x} "
-                   f"health {sys_status().onboard_control_sensors_health:#x})")
+    failures = []
+    try:
+        g.wait(lambda: sys_status().onboard_control_sensors_present & GF and sys_status().onboard_control_sensors_enabled & GF
+               and sys_status().onboard_control_sensors_health & GF, 5,
+               lambda: f"SYS_STATUS geofence bit (0x100000) present, enabled and healthy with a fence uploaded (present "
+                       f"{sys_status().onboard_control_sensors_present:#x} enabled {sys_status().onboard_control_sensors_enabled:#x} "
+                       f"health {sys_status().onboard_control_sensors_health:#x})")
+    except AssertionError as e:
+        failures.append(str(e))
     g.set_param("GF_ACTION", 2, int_param=True)
     g.set_param("GF_MAX_HOR_DIST", 15.0)
     g.arm_and_takeoff(5.0)
@@ -861,20 +899,20 @@ def test_geofence_breach_holds(sitl, gcs):
 
     def watch():
         far[0] = max(far[0], g.dist_to(0, 0))
-        if not sys_status().onboard_control_sensors_health & GF:
+        st = sys_status()
+        if st.onboard_control_sensors_present & GF and not st.onboard_control_sensors_health & GF:
             unhealthy[0] = True
         return any("geofence" in t.lower() for t in g.statustext_since(t0))
 
     g.wait(watch, 30, "a STATUSTEXT containing 'Geofence'")
     g.wait_steady(lambda: (watch(), g.speed() < 0.3)[1], 1.0, 30, "the vehicle holding after the breach")
     d = g.dist_to(0, 0)
-    failures = []
     if not (10.0 < d < 19.0) or far[0] > 19.0:
         failures.append(f"holds {d:.2f} m from home (max {far[0]:.2f} m), GF_MAX_HOR_DIST 15")
     if not g.in_mode(px4=(PX4_MAIN_AUTO, PX4_SUB_LOITER)):
         failures.append(f"mode after the breach with GF_ACTION 2: custom_mode {g.hb.custom_mode:#x}, expected AUTO.LOITER")
     if not unhealthy[0]:
-        failures.append("SYS_STATUS geofence health bit never cleared during the breach")
+        failures.append("SYS_STATUS geofence bit never present-and-unhealthy during the breach")
     print(f"breach: held at {d:.2f} m (max {far[0]:.2f}); statustext {g.statustext_since(t0)}", flush=True)
     assert not failures, "\n".join(failures) + f"\n{g.describe()}"
 

@@ -41,7 +41,13 @@ pub fn from_rc_override(m: &RC_CHANNELS_OVERRIDE_DATA) -> Sticks {
 }
 
 /// The stick messages addressed to this vehicle; false for any other message.
-pub fn handle(gs: &mut GroundStation, pilot: &mut Pilot, _from: Sender, message: &MavMessage, _out: &mut Outbox) -> bool {
+pub fn handle(
+    gs: &mut GroundStation,
+    pilot: &mut Pilot,
+    _from: Sender,
+    message: &MavMessage,
+    _out: &mut Outbox,
+) -> bool {
     let sticks = match message {
         MavMessage::MANUAL_CONTROL(m) if m.target == 0 || m.target == gs.system_id => from_manual_control(m),
         MavMessage::RC_CHANNELS_OVERRIDE(m) if gs.for_us(m.target_system, m.target_component) => from_rc_override(m),
@@ -63,7 +69,13 @@ mod tests {
         let s = from_manual_control(&m);
         assert_eq!((s.forward, s.right, s.up, s.yaw), (0.5, -1.0, 1.0, 0.0));
         assert_eq!(from_manual_control(&MANUAL_CONTROL_DATA { z: 500, ..Default::default() }), Sticks::default());
-        let rc = RC_CHANNELS_OVERRIDE_DATA { chan1_raw: 1000, chan2_raw: 1250, chan3_raw: 2000, chan4_raw: 0, ..Default::default() };
+        let rc = RC_CHANNELS_OVERRIDE_DATA {
+            chan1_raw: 1000,
+            chan2_raw: 1250,
+            chan3_raw: 2000,
+            chan4_raw: 0,
+            ..Default::default()
+        };
         let s = from_rc_override(&rc);
         assert_eq!((s.forward, s.right, s.up, s.yaw), (0.5, -1.0, 1.0, 0.0));
     }

@@ -1330,11 +1330,8 @@ fn implemented_but_unsupported_commands_are_unsupported_with_a_status_text() {
     for personality in BOTH {
         let mut rig = Rig::flying(personality);
         let before = rig.state();
-        for command in [
-            C::MAV_CMD_DO_FLIGHTTERMINATION,
-            C::MAV_CMD_NAV_WAYPOINT,
-            C::MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN,
-        ] {
+        for command in [C::MAV_CMD_DO_FLIGHTTERMINATION, C::MAV_CMD_NAV_WAYPOINT, C::MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN]
+        {
             let out = rig.long(command, p12(1.0, 0.0));
             assert_eq!(ack(&out, command), MavResult::MAV_RESULT_UNSUPPORTED, "{command:?}");
             assert!(refusal(&out).contains(&format!("{command:?}")));
@@ -1700,10 +1697,12 @@ fn a_ping_to_everyone_is_answered_to_the_sender() {
 #[test]
 fn telemetry_at_time_zero_broadcasts_every_default_stream_that_has_something_to_say() {
     // Message ids in the order they go out (by id).
-    let always = vec![0, 1, 147, 242, 245];
-    let with_state = vec![0, 1, 24, 30, 31, 32, 33, 74, 147, 242, 245];
-    let flying = vec![0, 1, 24, 30, 31, 32, 33, 74, 147, 242, 245, 250, 251];
-    assert_eq!(flying.len(), crate::link::telemetry::DEFAULT_STREAMS.len());
+    let always = vec![0, 1, 2, 42, 49, 147, 242, 245];
+    let with_state = vec![0, 1, 2, 24, 30, 31, 32, 33, 42, 49, 74, 147, 242, 245];
+    let flying = vec![0, 1, 2, 24, 30, 31, 32, 33, 42, 49, 74, 147, 242, 245, 250, 251];
+    // Every stream that is on by default (the raw sensor streams are off until asked for).
+    let on_by_default = crate::link::telemetry::DEFAULT_STREAMS.iter().filter(|(_, interval)| *interval > 0).count();
+    assert_eq!(flying.len(), on_by_default);
     for personality in BOTH {
         assert_eq!(Rig::new(personality).due(0), always, "{personality:?}: no state yet");
         assert_eq!(Rig::on_ground(personality).due(0), with_state, "{personality:?}: disarmed");

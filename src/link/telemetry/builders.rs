@@ -17,8 +17,8 @@ use hil::frames::{flip_yz, quaternion_ned_frd};
 use hil::geo::{Home, LocalTangentPlane};
 use mavlink::dialects::common::{
     GpsFixType, HighresImuUpdatedFlags, HilSensorUpdatedFlags, MavBatteryFunction, MavBatteryType, MavLandedState,
-    MavMessage, MavModeFlag, MavProtocolCapability, MavState, MavSysStatusSensor, MavType, MavVtolState,
-    ALTITUDE_DATA, ATTITUDE_DATA, ATTITUDE_QUATERNION_DATA, AUTOPILOT_VERSION_DATA, BATTERY_STATUS_DATA,
+    MavMessage, MavModeFlag, MavProtocolCapability, MavState, MavSysStatusSensor, MavSysStatusSensorExtended, MavType,
+    MavVtolState, ALTITUDE_DATA, ATTITUDE_DATA, ATTITUDE_QUATERNION_DATA, AUTOPILOT_VERSION_DATA, BATTERY_STATUS_DATA,
     DEBUG_VECT_DATA, EXTENDED_SYS_STATE_DATA, GLOBAL_POSITION_INT_DATA, GPS_GLOBAL_ORIGIN_DATA, GPS_RAW_INT_DATA,
     HEARTBEAT_DATA, HIGHRES_IMU_DATA, HIL_SENSOR_DATA, HOME_POSITION_DATA, LOCAL_POSITION_NED_DATA,
     NAMED_VALUE_FLOAT_DATA, PROTOCOL_VERSION_DATA, SCALED_PRESSURE_DATA, SYSTEM_TIME_DATA, SYS_STATUS_DATA,
@@ -147,6 +147,10 @@ fn sys_status(v: &View) -> MavMessage {
         voltage_battery: 16_200,
         current_battery: -1,
         battery_remaining: 100,
+        // Explicitly empty: the dialect's default of this bitmap is RECOVERY_SYSTEM.
+        onboard_control_sensors_present_extended: MavSysStatusSensorExtended::empty(),
+        onboard_control_sensors_enabled_extended: MavSysStatusSensorExtended::empty(),
+        onboard_control_sensors_health_extended: MavSysStatusSensorExtended::empty(),
         ..Default::default()
     })
 }

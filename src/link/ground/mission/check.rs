@@ -50,7 +50,10 @@ fn global_frame(frame: MavFrame) -> bool {
     use MavFrame as F;
     matches!(
         frame,
-        F::MAV_FRAME_GLOBAL | F::MAV_FRAME_GLOBAL_INT | F::MAV_FRAME_GLOBAL_RELATIVE_ALT | F::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
+        F::MAV_FRAME_GLOBAL
+            | F::MAV_FRAME_GLOBAL_INT
+            | F::MAV_FRAME_GLOBAL_RELATIVE_ALT
+            | F::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
     )
 }
 
@@ -92,13 +95,22 @@ fn mission_kind(c: MavCmd) -> Result<Kind, ()> {
 fn check_position(item: &StoredItem, seq: usize) -> Result<(), Refusal> {
     let (lat, lon) = item.float_xy();
     if lat.abs() > 90.0 {
-        return refuse(MavMissionResult::MAV_MISSION_INVALID_PARAM5_X, format!("item {seq}: latitude {lat} out of range"));
+        return refuse(
+            MavMissionResult::MAV_MISSION_INVALID_PARAM5_X,
+            format!("item {seq}: latitude {lat} out of range"),
+        );
     }
     if lon.abs() > 180.0 {
-        return refuse(MavMissionResult::MAV_MISSION_INVALID_PARAM6_Y, format!("item {seq}: longitude {lon} out of range"));
+        return refuse(
+            MavMissionResult::MAV_MISSION_INVALID_PARAM6_Y,
+            format!("item {seq}: longitude {lon} out of range"),
+        );
     }
     if !(item.z.is_finite() && item.z.abs() <= MAX_ALTITUDE) {
-        return refuse(MavMissionResult::MAV_MISSION_INVALID_PARAM7, format!("item {seq}: altitude {} invalid", item.z));
+        return refuse(
+            MavMissionResult::MAV_MISSION_INVALID_PARAM7,
+            format!("item {seq}: altitude {} invalid", item.z),
+        );
     }
     Ok(())
 }
@@ -108,7 +120,10 @@ fn check_frame(item: &StoredItem, seq: usize, positional: bool) -> Result<(), Re
     if ok {
         Ok(())
     } else {
-        refuse(MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME, format!("item {seq}: frame {:?} not supported", item.frame))
+        refuse(
+            MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME,
+            format!("item {seq}: frame {:?} not supported", item.frame),
+        )
     }
 }
 
@@ -118,7 +133,10 @@ pub fn item(kind: MavMissionType, it: &StoredItem, seq: usize, count: usize) -> 
         MavMissionType::MAV_MISSION_TYPE_FENCE => fence_item(it, seq),
         MavMissionType::MAV_MISSION_TYPE_RALLY => {
             if it.command != MavCmd::MAV_CMD_NAV_RALLY_POINT {
-                return refuse(MavMissionResult::MAV_MISSION_UNSUPPORTED, format!("rally item {seq}: {:?}", it.command));
+                return refuse(
+                    MavMissionResult::MAV_MISSION_UNSUPPORTED,
+                    format!("rally item {seq}: {:?}", it.command),
+                );
             }
             check_frame(it, seq, true)?;
             check_position(it, seq)
@@ -129,7 +147,10 @@ pub fn item(kind: MavMissionType, it: &StoredItem, seq: usize, count: usize) -> 
 
 fn mission_item(it: &StoredItem, seq: usize, count: usize) -> Result<(), Refusal> {
     let Ok(kind) = mission_kind(it.command) else {
-        return refuse(MavMissionResult::MAV_MISSION_UNSUPPORTED, format!("item {seq}: {:?} not supported", it.command));
+        return refuse(
+            MavMissionResult::MAV_MISSION_UNSUPPORTED,
+            format!("item {seq}: {:?} not supported", it.command),
+        );
     };
     let [p1, p2, ..] = it.params;
     let set_home_at_point = it.command == MavCmd::MAV_CMD_DO_SET_HOME && p1 != 1.0;
@@ -166,9 +187,14 @@ fn fence_item(it: &StoredItem, seq: usize) -> Result<(), Refusal> {
         C::MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION | C::MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION
             if !(p1.is_finite() && p1 >= 3.0) =>
         {
-            refuse(MavMissionResult::MAV_MISSION_INVALID_PARAM1, format!("fence item {seq}: a polygon needs 3+ vertices"))
+            refuse(
+                MavMissionResult::MAV_MISSION_INVALID_PARAM1,
+                format!("fence item {seq}: a polygon needs 3+ vertices"),
+            )
         }
-        C::MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION | C::MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION if !(p1.is_finite() && p1 > 0.0) => {
+        C::MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION | C::MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION
+            if !(p1.is_finite() && p1 > 0.0) =>
+        {
             refuse(MavMissionResult::MAV_MISSION_INVALID_PARAM1, format!("fence item {seq}: radius {p1} invalid"))
         }
         C::MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION
@@ -179,7 +205,9 @@ fn fence_item(it: &StoredItem, seq: usize) -> Result<(), Refusal> {
             check_frame(it, seq, true)?;
             check_position(it, seq)
         }
-        other => refuse(MavMissionResult::MAV_MISSION_UNSUPPORTED, format!("fence item {seq}: {other:?} not supported")),
+        other => {
+            refuse(MavMissionResult::MAV_MISSION_UNSUPPORTED, format!("fence item {seq}: {other:?} not supported"))
+        }
     }
 }
 
@@ -202,7 +230,10 @@ pub fn plan(kind: MavMissionType, items: &[StoredItem]) -> Result<(), Refusal> {
         let n = it.params[0] as usize;
         let same = items[i..].iter().take(n).filter(|v| v.command == it.command && v.params[0] == it.params[0]).count();
         if same != n {
-            return refuse(MavMissionResult::MAV_MISSION_INVALID, format!("fence item {i}: polygon of {n} vertices has {same}"));
+            return refuse(
+                MavMissionResult::MAV_MISSION_INVALID,
+                format!("fence item {i}: polygon of {n} vertices has {same}"),
+            );
         }
         i += n;
     }
@@ -232,14 +263,23 @@ mod tests {
         assert_eq!(code(StoredItem { y: 1_810_000_000, ..wp(REL, 0, 10.0) }), Some(R::MAV_MISSION_INVALID_PARAM6_Y));
         assert_eq!(code(wp(REL, 0, f32::NAN)), Some(R::MAV_MISSION_INVALID_PARAM7));
         assert_eq!(code(item_of(MavCmd::MAV_CMD_NAV_LOITER_TURNS, REL, 0.0, 0, 5.0)), Some(R::MAV_MISSION_UNSUPPORTED));
-        assert_eq!(code(item_of(MavCmd::MAV_CMD_NAV_SPLINE_WAYPOINT, REL, 0.0, 0, 5.0)), Some(R::MAV_MISSION_UNSUPPORTED));
+        assert_eq!(
+            code(item_of(MavCmd::MAV_CMD_NAV_SPLINE_WAYPOINT, REL, 0.0, 0, 5.0)),
+            Some(R::MAV_MISSION_UNSUPPORTED)
+        );
         let jump = |to: f32| item_of(MavCmd::MAV_CMD_DO_JUMP, MavFrame::MAV_FRAME_MISSION, to, 0, 0.0);
         assert_eq!(code(jump(0.0)), None);
         assert_eq!(code(jump(1.0)), Some(R::MAV_MISSION_INVALID_PARAM1), "a jump to itself");
         assert_eq!(code(jump(5.0)), Some(R::MAV_MISSION_INVALID_PARAM1), "past the end");
-        assert_eq!(code(item_of(MavCmd::MAV_CMD_NAV_LOITER_TIME, REL, f32::NAN, 0, 5.0)), Some(R::MAV_MISSION_INVALID_PARAM1));
+        assert_eq!(
+            code(item_of(MavCmd::MAV_CMD_NAV_LOITER_TIME, REL, f32::NAN, 0, 5.0)),
+            Some(R::MAV_MISSION_INVALID_PARAM1)
+        );
         // A camera item in any frame is kept (and skipped in flight).
-        assert_eq!(code(item_of(MavCmd::MAV_CMD_IMAGE_START_CAPTURE, MavFrame::MAV_FRAME_LOCAL_NED, 0.0, 0, 0.0)), None);
+        assert_eq!(
+            code(item_of(MavCmd::MAV_CMD_IMAGE_START_CAPTURE, MavFrame::MAV_FRAME_LOCAL_NED, 0.0, 0, 0.0)),
+            None
+        );
     }
 
     #[test]

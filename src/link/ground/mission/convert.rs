@@ -169,7 +169,8 @@ mod tests {
         assert!((yaw.unwrap() + std::f64::consts::FRAC_PI_2).abs() < 1e-9, "east is ψ = −π/2");
         let amsl = item(MavCmd::MAV_CMD_NAV_WAYPOINT, MavFrame::MAV_FRAME_GLOBAL, [0.0; 4], 0.0, 0.0, 498.0);
         assert_eq!(geo.height(&amsl), 10.0);
-        let speed = item(MavCmd::MAV_CMD_DO_CHANGE_SPEED, MavFrame::MAV_FRAME_MISSION, [1.0, 1e30, -1.0, 0.0], 0.0, 0.0, 0.0);
+        let speed =
+            item(MavCmd::MAV_CMD_DO_CHANGE_SPEED, MavFrame::MAV_FRAME_MISSION, [1.0, 1e30, -1.0, 0.0], 0.0, 0.0, 0.0);
         assert_eq!(mission_item(&speed, &geo), Item::ChangeSpeed(MAX_SPEED));
         let here = StoredItem { x: 0, y: 0, ..item(MavCmd::MAV_CMD_NAV_LAND, rel, [0.0; 4], 0.0, 0.0, 0.0) };
         assert!(matches!(mission_item(&here, &geo), Item::Land { at } if at.horizontal.is_none()));
@@ -183,7 +184,9 @@ mod tests {
         let plane = home.plane();
         let geo = Geo { home: &home, plane: &plane };
         let rel = MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT;
-        let v = |n: f64, e: f64| item(MavCmd::MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION, rel, [3.0, 0.0, 0.0, 0.0], n, e, 0.0);
+        let v = |n: f64, e: f64| {
+            item(MavCmd::MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION, rel, [3.0, 0.0, 0.0, 0.0], n, e, 0.0)
+        };
         let c = item(MavCmd::MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION, rel, [5.0, 0.0, 0.0, 0.0], 1.0, 1.0, 0.0);
         let zones = fence(&[v(0.0, 0.0), v(30.0, 0.0), v(0.0, 30.0), c], &geo);
         assert_eq!(zones.len(), 2);

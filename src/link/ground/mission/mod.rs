@@ -238,10 +238,22 @@ pub fn item(
     let it = match item {
         Ok(it) => it,
         Err((true, v)) => {
-            return refuse(out, from, kind, MavMissionResult::MAV_MISSION_INVALID_PARAM5_X, &format!("item {seq}: x = {v}"))
+            return refuse(
+                out,
+                from,
+                kind,
+                MavMissionResult::MAV_MISSION_INVALID_PARAM5_X,
+                &format!("item {seq}: x = {v}"),
+            )
         }
         Err((false, v)) => {
-            return refuse(out, from, kind, MavMissionResult::MAV_MISSION_INVALID_PARAM6_Y, &format!("item {seq}: y = {v}"))
+            return refuse(
+                out,
+                from,
+                kind,
+                MavMissionResult::MAV_MISSION_INVALID_PARAM6_Y,
+                &format!("item {seq}: y = {v}"),
+            )
         }
     };
     if let Err((result, why)) = check::item(kind, &it, seq, up.count) {
@@ -260,7 +272,14 @@ pub fn item(
 }
 
 /// A complete, checked plan: stored, flown, saved, acknowledged.
-fn accept(gs: &mut GroundStation, pilot: &mut Pilot, from: Sender, kind: MavMissionType, items: Vec<StoredItem>, out: &mut Outbox) {
+fn accept(
+    gs: &mut GroundStation,
+    pilot: &mut Pilot,
+    from: Sender,
+    kind: MavMissionType,
+    items: Vec<StoredItem>,
+    out: &mut Outbox,
+) {
     let n = items.len();
     let id = replace(gs, pilot, kind, Plan { items }, out);
     gs.missions.completed = Some((from, kind, n, id));
@@ -309,7 +328,14 @@ pub fn request_list(gs: &GroundStation, from: Sender, kind: MavMissionType, out:
 }
 
 /// MISSION_REQUEST_INT (`legacy`: MISSION_REQUEST, answered with MISSION_ITEM).
-pub fn request_item(gs: &GroundStation, pilot: &Pilot, from: Sender, (seq, kind): (u16, MavMissionType), legacy: bool, out: &mut Outbox) {
+pub fn request_item(
+    gs: &GroundStation,
+    pilot: &Pilot,
+    from: Sender,
+    (seq, kind): (u16, MavMissionType),
+    legacy: bool,
+    out: &mut Outbox,
+) {
     let Some(plan) = gs.missions.plans.get(kind) else {
         return refuse(out, from, kind, MavMissionResult::MAV_MISSION_UNSUPPORTED, "unknown plan type");
     };
@@ -425,3 +451,6 @@ pub fn events(gs: &GroundStation, pilot: &mut Pilot, out: &mut Outbox) {
         out.broadcast(current(gs, pilot));
     }
 }
+
+#[cfg(test)]
+mod tests;

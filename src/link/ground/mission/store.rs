@@ -10,9 +10,7 @@
 
 #![allow(deprecated)]
 
-use mavlink::dialects::common::{
-    MavCmd, MavFrame, MavMissionType, MISSION_ITEM_DATA, MISSION_ITEM_INT_DATA,
-};
+use mavlink::dialects::common::{MavCmd, MavFrame, MavMissionType, MISSION_ITEM_DATA, MISSION_ITEM_INT_DATA};
 use num_traits::{FromPrimitive, ToPrimitive};
 
 /// The first line of a plan file.
@@ -204,7 +202,12 @@ impl Plan {
                 frame,
                 command,
                 autocontinue: num(11, "autocontinue")? as u8,
-                params: [num(4, "param1")? as f32, num(5, "param2")? as f32, num(6, "param3")? as f32, num(7, "param4")? as f32],
+                params: [
+                    num(4, "param1")? as f32,
+                    num(5, "param2")? as f32,
+                    num(6, "param3")? as f32,
+                    num(7, "param4")? as f32,
+                ],
                 x: x.round() as i32,
                 y: y.round() as i32,
                 z: num(10, "z")? as f32,
@@ -269,7 +272,9 @@ mod tests {
             y: 0,
             z: f32::NAN,
         };
-        let plan = Plan { items: vec![waypoint(473_977_420, 85_455_941, 10.0), speed, waypoint(-899_999_999, -1_799_999_999, 2.25)] };
+        let plan = Plan {
+            items: vec![waypoint(473_977_420, 85_455_941, 10.0), speed, waypoint(-899_999_999, -1_799_999_999, 2.25)],
+        };
         let back = Plan::from_wpl(&plan.to_wpl()).unwrap();
         // NaN != NaN: compare the files and the ids, which hash the bits.
         assert_eq!(back.to_wpl(), plan.to_wpl());
@@ -290,7 +295,8 @@ mod tests {
 
     #[test]
     fn legacy_items_convert_degrees_and_refuse_nan() {
-        let int = waypoint(473_977_420, 85_455_940, 10.0).to_int(3, MavMissionType::MAV_MISSION_TYPE_MISSION, false, (1, 1));
+        let int =
+            waypoint(473_977_420, 85_455_940, 10.0).to_int(3, MavMissionType::MAV_MISSION_TYPE_MISSION, false, (1, 1));
         let float = StoredItem::from_int(&int).to_float(3, MavMissionType::MAV_MISSION_TYPE_MISSION, false, (1, 1));
         assert!((float.x - 47.397742).abs() < 1e-5);
         let back = StoredItem::from_float(&float).unwrap();

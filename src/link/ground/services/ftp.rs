@@ -89,8 +89,14 @@ pub enum Answer {
 pub fn answer_to(opcode: u8) -> Answer {
     match opcode {
         NONE | TERMINATE_SESSION | RESET_SESSIONS => Answer::Ack,
-        LIST_DIRECTORY | LIST_DIRECTORY_WITH_TIME | OPEN_FILE_RO | REMOVE_FILE | REMOVE_DIRECTORY | TRUNCATE_FILE
-        | RENAME | CALC_FILE_CRC32 => Answer::Nak(FILE_NOT_FOUND),
+        LIST_DIRECTORY
+        | LIST_DIRECTORY_WITH_TIME
+        | OPEN_FILE_RO
+        | REMOVE_FILE
+        | REMOVE_DIRECTORY
+        | TRUNCATE_FILE
+        | RENAME
+        | CALC_FILE_CRC32 => Answer::Nak(FILE_NOT_FOUND),
         CREATE_FILE | OPEN_FILE_WO | CREATE_DIRECTORY => Answer::Nak(FILE_PROTECTED),
         READ_FILE | BURST_READ_FILE | WRITE_FILE => Answer::Nak(INVALID_SESSION),
         ACK | NAK => Answer::None,

@@ -16,7 +16,7 @@ use crate::pilot::Pilot;
 use hil::geo::Home;
 use mavlink::dialects::common::{
     HilSensorUpdatedFlags, MavCmd, MavMessage, MavResult, MavSysStatusSensor, MavSysStatusSensorExtended,
-    ALTITUDE_DATA, COMMAND_LONG_DATA, COMPONENT_INFORMATION_DATA, COMPONENT_METADATA_DATA,
+    ALTITUDE_DATA, COMMAND_ACK_DATA, COMMAND_LONG_DATA, COMPONENT_INFORMATION_DATA, COMPONENT_METADATA_DATA,
     FILE_TRANSFER_PROTOCOL_DATA, GPS_GLOBAL_ORIGIN_DATA, HIGHRES_IMU_DATA, HIL_SENSOR_DATA, LOG_ERASE_DATA,
     LOG_REQUEST_DATA_DATA, LOG_REQUEST_END_DATA, LOG_REQUEST_LIST_DATA, PROTOCOL_VERSION_DATA, SCALED_PRESSURE_DATA,
     SYSTEM_TIME_DATA, SYS_STATUS_DATA, TIMESYNC_DATA,
@@ -72,13 +72,23 @@ impl Rig {
         }))
     }
 
-    /// REQUEST_MESSAGE of `id`: the ack's result and the message that followed it.
+    /// REQUEST_MESSAGE of `id`: the ack's result and the one message that followed it.
     fn request(&mut self, id: u32) -> (MavResult, Option<MavMessage>) {
         let out = self.long(REQUEST, id as f32, 0.0);
-        let all = messages(&out);
-        let MavMessage::COMMAND_ACK(ack) = all[0].1 else { panic!("the ack comes first: {all:?}") };
+        let ack = ack_of(&out);
         assert_eq!(ack.command, REQUEST);
+        let all = messages(&out);
+        assert!(matches!(all[0].1, MavMessage::COMMAND_ACK(_)), "the ack comes first: {all:?}");
+        assert!(all.len() <= 2, "{all:?}");
         (ack.result, all.get(1).map(|(_, m)| (*m).clone()))
+    }
+
+    /// A REQUEST_MESSAGE of `id` that is refused: DENIED, and a STATUSTEXT saying why.
+    fn refused(&mut self, id: u32) -> Vec<String> {
+        let out = self.long(REQUEST, id as f32, 0.0);
+        assert_eq!(out.frames.len(), 2, "the ack and one STATUSTEXT: {:?}", out.frames);
+        assert_eq!(ack_of(&out).result, MavResult::MAV_RESULT_DENIED, "message {id}");
+        texts(&out)
     }
 
     /// The messages of the telemetry due at `t_us`.
@@ -127,6 +137,21 @@ fn messages(out: &Outbox) -> Vec<(Dest, &MavMessage)> {
         .collect()
 }
 
+/// The one COMMAND_ACK of `out`, checked to go back to the sender.
+fn ack_of(out: &Outbox) -> COMMAND_ACK_DATA {
+    let acks: Vec<_> = messages(out)
+        .into_iter()
+        .filter_map(|(dest, m)| match m {
+            MavMessage::COMMAND_ACK(a) => Some((dest, a.clone())),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(acks.len(), 1, "{:?}", out.frames);
+    assert_eq!(acks[0].0, Dest::Reply(route()), "the ack goes back to the sender");
+    assert_eq!((acks[0].1.target_system, acks[0].1.target_component), GCS);
+    acks[0].1.clone()
+}
+
 /// The STATUSTEXTs of `out`.
 fn texts(out: &Outbox) -> Vec<String> {
     messages(out)
@@ -166,9 +191,12 @@ fn protocol_version_follows_the_ack_of_request_message_and_of_request_protocol_v
         let out = rig.long(MavCmd::MAV_CMD_REQUEST_PROTOCOL_VERSION, 1.0, 0.0);
         let all = messages(&out);
         assert_eq!(all.len(), 2, "{all:?}");
-        let MavMessage::COMMAND_ACK(ack) = all[0].1 else { panic!("the ack comes first: {all:?}") };
-        assert_eq!((ack.command, ack.result), (MavCmd::MAV_CMD_REQUEST_PROTOCOL_VERSION, MavResult::MAV_RESULT_ACCEPTED));
-        assert_eq!((ack.target_system, ack.target_component), GCS);
+        assert!(matches!(all[0].1, MavMessage::COMMAND_ACK(_)), "the ack comes first: {all:?}");
+        let ack = ack_of(&out);
+        assert_eq!(
+            (ack.command, ack.result),
+            (MavCmd::MAV_CMD_REQUEST_PROTOCOL_VERSION, MavResult::MAV_RESULT_ACCEPTED)
+        );
         assert_protocol_version(all[1].1);
     }
 }
@@ -251,8 +279,12 @@ fn gps_global_origin_is_home_on_request_and_every_ten_seconds() {
         let mut rig = Rig::at(personality, 1_000_000, 0.0);
         let (result, m) = rig.request(GPS_GLOBAL_ORIGIN_DATA::ID);
         assert_eq!(result, MavResult::MAV_RESULT_ACCEPTED);
-        let expected =
-            GPS_GLOBAL_ORIGIN_DATA { latitude: 473_977_420, longitude: 85_455_940, altitude: 488_000, time_usec: 1_000_000 };
+        let expected = GPS_GLOBAL_ORIGIN_DATA {
+            latitude: 473_977_420,
+            longitude: 85_455_940,
+            altitude: 488_000,
+            time_usec: 1_000_000,
+        };
         assert_eq!(rig.gs.home, home);
         assert_eq!(m, Some(MavMessage::GPS_GLOBAL_ORIGIN(expected)));
         let sent: Vec<u64> = (0..=25u64)
@@ -311,11 +343,7 @@ fn the_raw_sensor_messages_are_refused_before_the_plant_sent_a_sample() {
     for personality in BOTH {
         let mut rig = Rig::new(personality);
         for id in RAW {
-            let out = rig.long(REQUEST, id as f32, 0.0);
-            let all = messages(&out);
-            let MavMessage::COMMAND_ACK(ack) = all[0].1 else { panic!("{all:?}") };
-            assert_eq!(ack.result, MavResult::MAV_RESULT_DENIED, "message {id}");
-            assert!(texts(&out).iter().any(|t| t.contains("unavailable")), "{:?}", texts(&out));
+            assert_eq!(rig.refused(id), vec![format!("REQUEST_MESSAGE: message {id} unavailable")]);
         }
     }
 }
@@ -326,11 +354,12 @@ fn the_raw_sensor_streams_are_off_by_default_and_run_at_the_asked_rate() {
         let mut rig = Rig::at(personality, 0, 1.0);
         assert!((0..100u64).all(|ms| !rig.due_ids(ms * 1000).iter().any(|id| RAW.contains(id))));
         // HIGHRES_IMU at 50 Hz, ALTITUDE at 4 Hz, SCALED_PRESSURE at 10 Hz of simulated time.
-        for (id, interval) in [(HIGHRES_IMU_DATA::ID, 20_000.0), (ALTITUDE_DATA::ID, 250_000.0), (SCALED_PRESSURE_DATA::ID, 1e5)]
+        for (id, interval) in
+            [(HIGHRES_IMU_DATA::ID, 20_000.0), (ALTITUDE_DATA::ID, 250_000.0), (SCALED_PRESSURE_DATA::ID, 1e5)]
         {
             let out = rig.long(INTERVAL, id as f32, interval);
-            let MavMessage::COMMAND_ACK(ack) = only_reply(&out) else { panic!("expected the ack") };
-            assert_eq!(ack.result, MavResult::MAV_RESULT_ACCEPTED, "message {id}");
+            assert_eq!(out.frames.len(), 1, "{:?}", out.frames);
+            assert_eq!(ack_of(&out).result, MavResult::MAV_RESULT_ACCEPTED, "message {id}");
         }
         let mut counts = [0usize; 3];
         for ms in 1_000..2_000u64 {
@@ -342,8 +371,7 @@ fn the_raw_sensor_streams_are_off_by_default_and_run_at_the_asked_rate() {
         assert_eq!(counts, [50, 10, 4], "one second of HIGHRES_IMU, SCALED_PRESSURE, ALTITUDE");
         // 0 restores the default: off.
         let out = rig.long(INTERVAL, HIGHRES_IMU_DATA::ID as f32, 0.0);
-        let MavMessage::COMMAND_ACK(ack) = only_reply(&out) else { panic!("expected the ack") };
-        assert_eq!(ack.result, MavResult::MAV_RESULT_ACCEPTED);
+        assert_eq!(ack_of(&out).result, MavResult::MAV_RESULT_ACCEPTED);
         assert!((2_000..2_100u64).all(|ms| !rig.due_ids(ms * 1000).contains(&HIGHRES_IMU_DATA::ID)));
     }
 }
@@ -357,12 +385,7 @@ fn component_information_and_metadata_are_denied_with_a_status_text() {
     for personality in BOTH {
         let mut rig = Rig::at(personality, 0, 0.0);
         for id in [COMPONENT_INFORMATION_DATA::ID, COMPONENT_METADATA_DATA::ID] {
-            let out = rig.long(REQUEST, id as f32, 0.0);
-            let all = messages(&out);
-            assert_eq!(all.len(), 2, "the ack and one STATUSTEXT: {all:?}");
-            let MavMessage::COMMAND_ACK(ack) = all[0].1 else { panic!("{all:?}") };
-            assert_eq!(ack.result, MavResult::MAV_RESULT_DENIED, "message {id}");
-            assert_eq!(texts(&out), vec![format!("REQUEST_MESSAGE: message {id} unavailable")]);
+            assert_eq!(rig.refused(id), vec![format!("REQUEST_MESSAGE: message {id} unavailable")]);
         }
     }
 }
@@ -384,7 +407,8 @@ fn sys_status_reports_only_what_exists_and_health_once_the_data_arrives() {
     // Bit values of MAV_SYS_STATUS_SENSOR: gyro 1, accel 2, mag 4, absolute pressure 8, GPS 32,
     // rate control 0x400, attitude 0x800, xy position 0x4000, motor outputs 0x8000, AHRS
     // 0x200000, battery 0x2000000, pre-arm check 0x10000000.
-    let expected: u32 = 0x1 | 0x2 | 0x4 | 0x8 | 0x20 | 0x400 | 0x800 | 0x4000 | 0x8000 | 0x20_0000 | 0x200_0000 | 0x1000_0000;
+    let expected: u32 =
+        0x1 | 0x2 | 0x4 | 0x8 | 0x20 | 0x400 | 0x800 | 0x4000 | 0x8000 | 0x20_0000 | 0x200_0000 | 0x1000_0000;
     for personality in BOTH {
         let mut rig = Rig::new(personality);
         let s = sys_status(&mut rig);
@@ -446,7 +470,9 @@ fn every_ftp_request_is_answered_at_once_to_the_sender() {
         ] {
             for target in [(1, 1), (0, 0), (1, 0)] {
                 let m = only_reply(&rig.send(ftp(9, opcode, path, target)));
-                let MavMessage::FILE_TRANSFER_PROTOCOL(f) = m else { panic!("expected FILE_TRANSFER_PROTOCOL, got {m:?}") };
+                let MavMessage::FILE_TRANSFER_PROTOCOL(f) = m else {
+                    panic!("expected FILE_TRANSFER_PROTOCOL, got {m:?}")
+                };
                 assert_eq!((f.target_network, f.target_system, f.target_component), (0, GCS.0, GCS.1));
                 assert_eq!(&f.payload[..6], &[10, 0, 0, answer, size, opcode], "opcode {opcode}");
                 assert_eq!(f.payload[12], error, "opcode {opcode}");

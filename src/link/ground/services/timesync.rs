@@ -37,7 +37,10 @@ mod tests {
     fn a_request_is_answered_with_simulated_time_in_ns_and_its_own_ts1() {
         let request = TIMESYNC_DATA { tc1: 0, ts1: 987_654_321, target_system: 0, target_component: 0 };
         let a = answer(2_500_000, (255, 190), &request).unwrap();
-        assert_eq!(a, TIMESYNC_DATA { tc1: 2_500_000_000, ts1: 987_654_321, target_system: 255, target_component: 190 });
+        assert_eq!(
+            a,
+            TIMESYNC_DATA { tc1: 2_500_000_000, ts1: 987_654_321, target_system: 255, target_component: 190 }
+        );
     }
 
     #[test]
