@@ -236,6 +236,17 @@ impl Vehicle {
         }
     }
 
+    /// Wall-clock work: the mission transfer's retries and timeouts, the speed factor.
+    fn wall_clock(&mut self, since_start: Duration, speed: &mut SpeedGauge) {
+        let ticked = self.ground.tick(since_start);
+        if !ticked.is_empty() {
+            self.pending.add(ticked, true);
+        }
+        if let Some(factor) = speed.sample(self.sim_time_usec) {
+            self.pilot.set_speed_factor(factor);
+        }
+    }
+
     fn flush(&mut self, now: bool) {
         self.pending.flush(&self.io, &mut self.ground, &mut self.pilot, now);
     }
@@ -275,23 +286,12 @@ pub fn run(opts: RunOptions, stop: Arc<AtomicBool>, mut plant_gone: impl FnMut()
     };
     v.ground.unix_start_usec = unix_time_usec();
     v.pilot.set_conventions(opts.personality.conventions());
-    v.ground.missions.plans = plans;
-    v.ground.missions.files = Some(files);
-    for kind in mission::TYPES {
-        mission::install(&v.ground, &mut v.pilot, kind);
-    }
-    v.pilot.take_events();
+    mission::install_all(&mut v.ground, &mut v.pilot, plans, files);
     let started = Instant::now();
     let mut speed = SpeedGauge::default();
     let mut last_wall_heartbeat = Instant::now() - WALL_HEARTBEAT * 2;
     while !stop.load(Ordering::Relaxed) {
-        let ticked = v.ground.tick(started.elapsed());
-        if !ticked.is_empty() {
-            v.pending.add(ticked, true);
-        }
-        if let Some(factor) = speed.sample(v.sim_time_usec) {
-            v.pilot.set_speed_factor(factor);
-        }
+        v.wall_clock(started.elapsed(), &mut speed);
         let inbox = &v.io.inbox;
         let event = v.sim.poll(&mut v.estimator, POLL_TIMEOUT, || !inbox.is_empty());
         match event {

@@ -15,9 +15,9 @@
 //! multiplied by the simulation's speed factor ([`FlightLimits::speed_factor`]), as PX4's
 //! SITL does, so that a sped-up simulation does not see a healthy stream as lost.
 
-mod actions;
+pub mod actions;
 pub mod geofence;
-mod legs;
+pub mod legs;
 pub mod mission;
 pub mod path;
 pub mod plan;

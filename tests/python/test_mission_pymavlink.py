@@ -922,14 +922,62 @@ def test_rtl_lands_at_the_rally_point(sitl, gcs):
     g = gcs
     R = (0.0, 15.0)
     g.upload_ok([pos(mavlink.MAV_CMD_NAV_RALLY_POINT, *R, 5.0, frame=F_REL, p4=0.0)], RALLY)
-    for name, val in (("RTL_RETURN_ALT", 5.0), ("MPC_LAND_SPEED", 1.0)):
+    for name, val in (("RTL_RETURN_ALT", 7.0), ("MPC_LAND_SPEED", 1.5)):
         g.set_param(name, val)
-    g.arm_and_takeoff(5.0)
+    g.arm_and_takeoff(4.0)
     g.command_long(mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH)
     g.wait(lambda: g.in_mode(px4=(PX4_MAIN_AUTO, PX4_SUB_RTL)), 5, "AUTO.RTL")
+    transit = []  # altitudes on the way, 3..12 m from home
+
     def landed():
+        if 3.0 < g.dist_to(0, 0) < 12.0:
+            transit.append(g.rel_alt())
         return not g.armed() and g.landed_state() == mavlink.MAV_LANDED_STATE_ON_GROUND
 
     g.wait(landed, 90, "landed and disarmed after RTL")
     d = g.dist_to(*R)
     assert d < 1.5, f"RTL landed {d:.2f} m from the rally point {R} ({g.dist_to(0, 0):.2f} m from home); {g.describe()}"
+    assert transit and min(transit) > 6.2 and max(transit) < 7.8, (
+        f"RTL to the rally point at {min(transit, default=0):.2f}..{max(transit, default=0):.2f} m, RTL_RETURN_ALT 7")
+
+
+@pytest.mark.parametrize("sitl", ["px4"], indirect=True)
+def test_upload_while_flying_switches_plans(sitl, gcs):
+    """MAV_CMD_MISSION_START from the ground (take-off first), then a new plan uploaded on the way
+    to the old plan's waypoint: accepted, and the vehicle flies the new plan (its waypoint, then
+    NAV_LOITER_UNLIM there), never reaching the old one."""
+    g = gcs
+    OLD, NEW = (25.0, 0.0), (5.0, 12.0)
+    for name, val in (("NAV_ACC_RAD", 2.0), ("MPC_TKO_SPEED", 2.0)):
+        g.set_param(name, val)
+    old_ack = g.upload_ok([wp(*OLD, 5.0, p2=1.0), pos(mavlink.MAV_CMD_NAV_LAND, *OLD, 0.0)])
+    g.wait(lambda: g.last["SYS_STATUS"].onboard_control_sensors_health & mavlink.MAV_SYS_STATUS_PREARM_CHECK,
+           15, "pre-arm checks passing")
+    g.command_long(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+    g.wait(g.armed, 5, "armed")
+    g.command_long(mavlink.MAV_CMD_MISSION_START, 0, 0)
+    g.wait(lambda: g.in_mode(px4=(PX4_MAIN_AUTO, PX4_SUB_MISSION)), 5, "AUTO.MISSION after MAV_CMD_MISSION_START")
+    g.wait(lambda: g.rel_alt() > 4.0 and g.dist_to(0, 0) > 3.0, 40, "taken off and on the way to the old waypoint")
+    new_plan = [wp(*NEW, 6.0, p2=1.0), pos(mavlink.MAV_CMD_NAV_LOITER_UNLIM, *NEW, 6.0)]
+    new_ack = g.upload_ok(new_plan)
+    assert new_ack.opaque_id != old_ack.opaque_id, "the new plan has the old plan's opaque_id"
+    mc = g.next_current(lambda m: m.mission_id == new_ack.opaque_id, 3, "with the new plan's mission_id")
+    failures = []
+    if mc.total != len(new_plan) or mc.seq >= len(new_plan):
+        failures.append(f"after the upload in flight: MISSION_CURRENT seq {mc.seq} total {mc.total}")
+    closest_old = [math.inf]
+
+    def at_new():
+        closest_old[0] = min(closest_old[0], g.dist_to(*OLD))
+        return g.dist_to(*NEW) < 1.0 and abs(g.rel_alt() - 6.0) < 0.8 and g.speed() < 0.3
+
+    g.wait_steady(at_new, 2.0, 60, f"holding at the new plan's waypoint {NEW} at 6 m (NAV_LOITER_UNLIM)")
+    if closest_old[0] < 10.0:
+        failures.append(f"came within {closest_old[0]:.2f} m of the old plan's waypoint {OLD} after the switch")
+    mc = g.next_current(what="at the loiter")
+    if (mc.seq, mc.mission_state, mc.mission_mode) != (1, STATE_ACTIVE, 1):
+        failures.append(f"loitering (NAV_LOITER_UNLIM): MISSION_CURRENT seq {mc.seq} state {mc.mission_state} "
+                        f"mode {mc.mission_mode}, expected 1 / ACTIVE(3) / 1")
+    if not g.in_mode(px4=(PX4_MAIN_AUTO, PX4_SUB_MISSION)):
+        failures.append(f"left AUTO.MISSION during NAV_LOITER_UNLIM: custom_mode {g.hb.custom_mode:#x}")
+    assert not failures, "\n".join(failures) + f"\n{g.describe()}"

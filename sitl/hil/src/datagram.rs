@@ -11,10 +11,16 @@
 //! A `COMMAND_LONG`/`COMMAND_INT` whose command id the dialect has no enum value for does not
 //! decode; it is reported as an [`UnknownCommand`] so that the autopilot can still answer
 //! `COMMAND_ACK(UNSUPPORTED)` instead of staying silent ([`encode_unknown_command_ack`]).
+//! A `MISSION_ITEM_INT`/`MISSION_ITEM` with such a command is reported the same way, with its
+//! sequence number and plan type, so that the upload can be refused (`MAV_MISSION_UNSUPPORTED`).
 
 use crate::codec::{append_v2, checksum, for_each_raw_frame, RawFrame};
 use mavlink::consts;
-use mavlink::dialects::common::{MavCmd, MavMessage, MavResult, COMMAND_ACK_DATA, COMMAND_INT_DATA, COMMAND_LONG_DATA};
+#[allow(deprecated)] // MISSION_ITEM: superseded, still sent by MAVProxy and QGC WPL tools.
+use mavlink::dialects::common::{
+    MavCmd, MavMessage, MavResult, COMMAND_ACK_DATA, COMMAND_INT_DATA, COMMAND_LONG_DATA, MISSION_ITEM_DATA,
+    MISSION_ITEM_INT_DATA,
+};
 use mavlink::error::MessageReadError;
 use mavlink::{MavHeader, MavlinkReader, Message, MessageData};
 use std::io::{self, Read};
@@ -26,6 +32,8 @@ pub struct UnknownCommand {
     pub command: u16,
     pub target_system: u8,
     pub target_component: u8,
+    /// For a mission item: its (seq, mission_type).
+    pub item: Option<(u16, u8)>,
 }
 
 /// The frames found in one datagram.
@@ -47,19 +55,25 @@ impl Datagram {
 /// Byte offsets of `command`, `target_system` and `target_component`, which COMMAND_INT and
 /// COMMAND_LONG both place after their 28 bytes of parameters.
 const COMMAND_OFFSET: usize = 28;
+/// MISSION_ITEM_INT and MISSION_ITEM: `seq` after 28 bytes of parameters and position, then
+/// `command`, the targets, frame, current, autocontinue and (extension) `mission_type`.
+const ITEM_SEQ_OFFSET: usize = 28;
+const ITEM_TYPE_OFFSET: usize = 37;
 
+#[allow(deprecated)] // MISSION_ITEM's id
 fn unknown_command(header: MavHeader, id: u32, payload: &[u8]) -> Option<UnknownCommand> {
-    if id != COMMAND_INT_DATA::ID && id != COMMAND_LONG_DATA::ID {
-        return None;
-    }
     // MAVLink 2 strips trailing zero bytes: pad them back.
     let byte = |i: usize| payload.get(i).copied().unwrap_or(0);
-    Some(UnknownCommand {
-        header,
-        command: u16::from_le_bytes([byte(COMMAND_OFFSET), byte(COMMAND_OFFSET + 1)]),
-        target_system: byte(COMMAND_OFFSET + 2),
-        target_component: byte(COMMAND_OFFSET + 3),
-    })
+    let word = |i: usize| u16::from_le_bytes([byte(i), byte(i + 1)]);
+    let at = match id {
+        COMMAND_INT_DATA::ID | COMMAND_LONG_DATA::ID => COMMAND_OFFSET,
+        MISSION_ITEM_INT_DATA::ID | MISSION_ITEM_DATA::ID => ITEM_SEQ_OFFSET + 2,
+        _ => return None,
+    };
+    let command = word(at);
+    // A mission item may also fail on its frame: the core tells the two apart.
+    let item = (at != COMMAND_OFFSET).then(|| (word(ITEM_SEQ_OFFSET), byte(ITEM_TYPE_OFFSET)));
+    Some(UnknownCommand { header, command, target_system: byte(at + 2), target_component: byte(at + 3), item })
 }
 
 /// What [`for_each_frame`] saw.
@@ -265,7 +279,24 @@ mod tests {
         assert_eq!(parse_datagram(&both).frames.len(), 3);
     }
 
-    /// A real COMMAND_LONG with its command id patched to `id` and the CRC recomputed.
+    /// A real frame of `msg` with the u16 at `offset` of its payload patched to `id` and the
+    /// CRC recomputed.
+    fn patched(msg: &MavMessage, (encoded_len, extra_crc): (usize, u8), offset: usize, id: u16) -> Vec<u8> {
+        let mut bytes = encode(MavHeader::default(), msg);
+        let len = usize::from(bytes[consts::PAYLOAD_LEN_OFFSET]);
+        let start = consts::STX_SIZE + consts::v2::MIN_HEADER_SIZE;
+        let mut payload = bytes[start..start + len].to_vec();
+        payload.resize(encoded_len, 0);
+        payload[offset..offset + 2].copy_from_slice(&id.to_le_bytes());
+        bytes.truncate(start);
+        bytes[consts::PAYLOAD_LEN_OFFSET] = payload.len() as u8;
+        bytes.extend_from_slice(&payload);
+        let crc = checksum(&bytes[consts::STX_SIZE..], extra_crc);
+        bytes.extend_from_slice(&crc.to_le_bytes());
+        bytes
+    }
+
+    /// A real COMMAND_LONG with its command id patched to `id`.
     fn command_long_with_id(id: u16) -> Vec<u8> {
         let msg = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
             param1: 1.0,
@@ -273,18 +304,22 @@ mod tests {
             target_component: 1,
             ..Default::default()
         });
-        let mut bytes = encode(MavHeader::default(), &msg);
-        let len = usize::from(bytes[consts::PAYLOAD_LEN_OFFSET]);
-        let start = consts::STX_SIZE + consts::v2::MIN_HEADER_SIZE;
-        let mut payload = bytes[start..start + len].to_vec();
-        payload.resize(COMMAND_LONG_DATA::ENCODED_LEN, 0);
-        payload[COMMAND_OFFSET..COMMAND_OFFSET + 2].copy_from_slice(&id.to_le_bytes());
-        bytes.truncate(start);
-        bytes[consts::PAYLOAD_LEN_OFFSET] = payload.len() as u8;
-        bytes.extend_from_slice(&payload);
-        let crc = checksum(&bytes[consts::STX_SIZE..], COMMAND_LONG_DATA::EXTRA_CRC);
-        bytes.extend_from_slice(&crc.to_le_bytes());
-        bytes
+        patched(&msg, (COMMAND_LONG_DATA::ENCODED_LEN, COMMAND_LONG_DATA::EXTRA_CRC), COMMAND_OFFSET, id)
+    }
+
+    #[test]
+    fn a_mission_item_with_an_unknown_command_is_reported_with_its_seq_and_type() {
+        let msg = MavMessage::MISSION_ITEM_INT(MISSION_ITEM_INT_DATA {
+            seq: 7,
+            target_system: 1,
+            target_component: 1,
+            mission_type: mavlink::dialects::common::MavMissionType::MAV_MISSION_TYPE_FENCE,
+            ..Default::default()
+        });
+        let spec = (MISSION_ITEM_INT_DATA::ENCODED_LEN, MISSION_ITEM_INT_DATA::EXTRA_CRC);
+        let d = parse_datagram(&patched(&msg, spec, ITEM_SEQ_OFFSET + 2, 54321));
+        let [u] = &d.unknown_commands[..] else { panic!("{d:?}") };
+        assert_eq!((u.command, u.item, u.target_system), (54321, Some((7, 1)), 1));
     }
 
     #[test]

@@ -138,8 +138,12 @@ impl GroundStation {
         let message = match incoming.payload {
             Payload::Message(m) => m,
             Payload::UnknownCommand(u) => {
-                if self.for_us(u.target_system, u.target_component) {
-                    commands::unknown(&mut out, sender, u.command);
+                if !self.for_us(u.target_system, u.target_component) {
+                    return out;
+                }
+                match u.item {
+                    Some((seq, kind)) => mission::undecodable_item(self, sender, seq, kind, u.command, &mut out),
+                    None => commands::unknown(&mut out, sender, u.command),
                 }
                 return out;
             }

@@ -260,7 +260,13 @@ impl Rig {
     }
 
     fn unknown_command(&mut self, command: u16, target: (u8, u8)) -> Outbox {
-        let u = UnknownCommand { header: header(), command, target_system: target.0, target_component: target.1 };
+        let u = UnknownCommand {
+            header: header(),
+            command,
+            target_system: target.0,
+            target_component: target.1,
+            item: None,
+        };
         let incoming = Incoming { route: route(), header: header(), payload: Payload::UnknownCommand(u) };
         self.gs.handle(&mut self.pilot, incoming)
     }

@@ -131,13 +131,21 @@ fn sys_status(v: &View) -> MavMessage {
         | S::MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
         | S::MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
         | S::MAV_SYS_STATUS_SENSOR_BATTERY;
-    let sensors = hil_sensor | with_state | always;
+    let mut sensors = hil_sensor | with_state | always;
     let mut health = always;
     if v.sensors.is_some() {
         health |= hil_sensor;
     }
     if v.measurement().is_some() {
         health |= with_state;
+    }
+    // The geofence: present and enabled when there is one, healthy unless breached.
+    let (fence, breached) = v.pilot.fence();
+    if fence.enabled() {
+        sensors |= S::MAV_SYS_STATUS_GEOFENCE;
+        if !breached {
+            health |= S::MAV_SYS_STATUS_GEOFENCE;
+        }
     }
     MavMessage::SYS_STATUS(SYS_STATUS_DATA {
         onboard_control_sensors_present: sensors,
@@ -271,12 +279,18 @@ fn extended_sys_state(pilot: &Pilot) -> MavMessage {
     })
 }
 
+/// HOME_POSITION: the flight layer's home (the local origin unless DO_SET_HOME moved it),
+/// with x / y / z its NED position in the local frame.
 fn home_position(v: &View) -> MavMessage {
-    let h = v.home;
+    let ned = flip_yz(&v.pilot.home());
+    let h = v.plane.to_geodetic(ned.x, ned.y, ned.z);
     MavMessage::HOME_POSITION(HOME_POSITION_DATA {
-        latitude: (h.lat * 1e7).round() as i32,
-        longitude: (h.lon * 1e7).round() as i32,
+        latitude: h.lat_e7(),
+        longitude: h.lon_e7(),
         altitude: (h.alt * 1e3).round() as i32,
+        x: ned.x as f32,
+        y: ned.y as f32,
+        z: ned.z as f32,
         q: [1.0, 0.0, 0.0, 0.0],
         approach_x: f32::NAN,
         approach_y: f32::NAN,

@@ -30,10 +30,12 @@ use crate::flight::mission::{Event, State};
 use crate::flight::Mode;
 use crate::pilot::Pilot;
 use convert::Geo;
+use mavlink::dialects::common::MavCmd;
 use mavlink::dialects::common::{
     MavMessage, MavMissionResult, MavMissionType, MavSeverity, MissionState, MISSION_ACK_DATA, MISSION_COUNT_DATA,
     MISSION_CURRENT_DATA, MISSION_ITEM_REACHED_DATA, MISSION_REQUEST_INT_DATA,
 };
+use num_traits::FromPrimitive;
 use std::path::PathBuf;
 use std::time::Duration;
 use store::{Plan, Plans, StoredItem};
@@ -271,6 +273,20 @@ pub fn item(
     accept(gs, pilot, from, kind, up.items, out);
 }
 
+/// A mission item that did not decode: a command id (or a frame) the dialect does not know.
+/// It ends the upload it belongs to, with the plan unchanged.
+pub fn undecodable_item(gs: &mut GroundStation, from: Sender, seq: u16, kind: u8, command: u16, out: &mut Outbox) {
+    let kind = MavMissionType::from_u8(kind).unwrap_or(MavMissionType::MAV_MISSION_TYPE_MISSION);
+    if gs.missions.upload.as_ref().is_some_and(|u| same_client(&u.from, &from)) {
+        gs.missions.upload = None;
+    }
+    let (result, why) = match MavCmd::from_u16(command) {
+        None => (MavMissionResult::MAV_MISSION_UNSUPPORTED, format!("item {seq}: command {command} not supported")),
+        Some(_) => (MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME, format!("item {seq}: frame not supported")),
+    };
+    refuse(out, from, kind, result, &why);
+}
+
 /// A complete, checked plan: stored, flown, saved, acknowledged.
 fn accept(
     gs: &mut GroundStation,
@@ -309,6 +325,17 @@ pub fn install(gs: &GroundStation, pilot: &mut Pilot, kind: MavMissionType) {
         MavMissionType::MAV_MISSION_TYPE_RALLY => pilot.set_rally(convert::rally(&plans.rally.items, &geo)),
         _ => pilot.set_mission(convert::mission(&plans.mission.items, &geo, gs.personality.first_mission_item())),
     }
+}
+
+/// The plans read at start: stored, handed to the flight layer, saved to `files` from now on.
+pub fn install_all(gs: &mut GroundStation, pilot: &mut Pilot, plans: Plans, files: PlanFiles) {
+    gs.missions.plans = plans;
+    gs.missions.files = Some(files);
+    for kind in TYPES {
+        install(gs, pilot, kind);
+    }
+    // Nothing to report yet: no ground station has asked.
+    drop(pilot.take_events());
 }
 
 /// MISSION_REQUEST_LIST: the count of the stored plan.

@@ -303,6 +303,6 @@ mod tests {
         // f32 degrees resolve 2^-24 of 64°: about 4e-6°, 38 in degE7.
         assert!((back.x - 473_977_420).abs() <= 40, "{}", back.x);
         let nan = MISSION_ITEM_DATA { x: f32::NAN, ..float };
-        assert_eq!(StoredItem::from_float(&nan).unwrap_err().0, true);
+        assert!(StoredItem::from_float(&nan).unwrap_err().0, "x is the culprit");
     }
 }

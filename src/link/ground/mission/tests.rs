@@ -370,3 +370,50 @@ fn stored_files_load_back_and_a_bad_one_is_an_error_naming_it() {
     assert!(e.contains("rally-0.waypoints") && e.contains("rally item 0"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn an_item_with_a_command_the_dialect_does_not_know_ends_the_upload_unsupported() {
+    use crate::link::ground::outbox::Payload;
+    let mut rig = Rig::new(Personality::Px4);
+    rig.upload(&[wp(0.0, 5.0)], MISSION);
+    let (before, id) = rig.download(MISSION);
+    rig.count(2, MISSION);
+    rig.item(0, wp(1.0, 5.0), MISSION);
+    let header = MavHeader { system_id: 255, component_id: 190, sequence: 0 };
+    let u = hil::datagram::UnknownCommand {
+        header,
+        command: 54321,
+        target_system: 1,
+        target_component: 1,
+        item: Some((1, 0)),
+    };
+    let out =
+        rig.gs.handle(&mut rig.pilot, Incoming { route: route(14550), header, payload: Payload::UnknownCommand(u) });
+    assert_eq!(mission_ack(&out).unwrap().mavtype, MavMissionResult::MAV_MISSION_UNSUPPORTED);
+    assert!(status(&out).contains("command 54321"));
+    assert!(!busy(&rig.gs));
+    assert_same(&rig.download(MISSION), &before, id);
+}
+
+#[test]
+fn sys_status_shows_the_geofence_once_there_is_one_and_its_health() {
+    use mavlink::dialects::common::{MavSysStatusSensor as S, SYS_STATUS_DATA};
+    use mavlink::MessageData;
+    let sys_status =
+        |rig: &Rig| match crate::link::telemetry::builders::build(SYS_STATUS_DATA::ID, &rig.gs.view(&rig.pilot)) {
+            Some(MavMessage::SYS_STATUS(s)) => s,
+            other => panic!("{other:?}"),
+        };
+    let mut rig = Rig::new(Personality::Px4);
+    assert!(!sys_status(&rig).onboard_control_sensors_present.contains(S::MAV_SYS_STATUS_GEOFENCE));
+    let circle = StoredItem {
+        command: MavCmd::MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION,
+        params: [30.0, 0.0, 0.0, 0.0],
+        ..wp(0.0, 0.0)
+    };
+    rig.upload(&[circle], FENCE);
+    let s = sys_status(&rig);
+    assert!(s.onboard_control_sensors_present.contains(S::MAV_SYS_STATUS_GEOFENCE));
+    assert!(s.onboard_control_sensors_enabled.contains(S::MAV_SYS_STATUS_GEOFENCE));
+    assert!(s.onboard_control_sensors_health.contains(S::MAV_SYS_STATUS_GEOFENCE));
+}
