@@ -196,6 +196,13 @@ def main():
         if not args.attach:
             proc, cmd = start_sim(args, workdir)
             print(f"started: {' '.join(cmd)}", flush=True)
+        # Warm-up: a throwaway client waits for the vehicle to be stepping (a freshly started SITL
+        # needs up to ~1 s before its first HEARTBEAT); the measured client is a fresh one.
+        warm = Client(args.instance)
+        warm.mav.heartbeat_send(mav2.MAV_TYPE_GCS, mav2.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+        if warm.recv("HEARTBEAT", timeout=10) is None:
+            sys.exit("no HEARTBEAT from the vehicle within 10 s")
+        warm.conn.close()
         cl, t_empty, t_hb = connect_and_download_empty(args.instance)
         print(f"connect -> mission downloaded (empty vehicle): {t_empty * 1e3:.2f} ms wall "
               f"(first HEARTBEAT back after {t_hb * 1e3:.2f} ms)", flush=True)

@@ -2,6 +2,7 @@
 //! phase and returns the reason when it does not (the link refuses the request with it).
 
 use super::mission::{Progress, State};
+use super::path::Path;
 use super::{Action, Flight, Mode, Phase, RtlLeg, Setpoint, GROUND_HEIGHT, SETPOINT_FRESH};
 use crate::control::trajectory::Trajectory;
 use crate::control::{Measurement, V3};
@@ -96,13 +97,41 @@ impl Flight {
         if !self.flying() {
             return Ok(());
         }
-        let target = match self.phase {
-            Phase::Hold { target, .. } => target,
-            _ => m.position,
-        };
-        self.hold(target, m.euler.z);
+        match self.phase {
+            Phase::Hold { target, .. } => self.hold(target, m.euler.z),
+            _ if mode == Mode::Hold => self.brake_to_hold(self.now, m),
+            _ => self.hold(m.position, m.euler.z),
+        }
         self.hold_as = mode;
         Ok(())
+    }
+
+    /// A hold entered while the reference moves: a braking glide to where it comes to rest
+    /// (at MPC_ACC_HOR), then the hold, so that the position loop is never asked to stop dead.
+    pub(super) fn brake_to_hold(&mut self, t: f64, m: &Measurement) {
+        let (position, velocity) = self.reference_motion(m);
+        let path = Path::braking(position, velocity, t, self.limits.accel);
+        if path.done(t) {
+            self.hold(position, m.euler.z);
+        } else {
+            self.phase = Phase::Move { path, yaw: m.euler.z, guided: false };
+        }
+    }
+
+    /// Where the reference is and how fast it moves now.
+    fn reference_motion(&self, m: &Measurement) -> (V3, V3) {
+        let moving = match self.phase {
+            Phase::Move { path, .. } | Phase::ReturnToLaunch { path, .. } => Some(path),
+            Phase::Mission { leg: super::Leg::Fly { path, .. } } => Some(path),
+            _ => None,
+        };
+        match moving {
+            Some(path) => {
+                let r = path.at(self.now, 0.0);
+                (r.position, r.velocity)
+            }
+            None => (self.reference_point(m), V3::zeros()),
+        }
     }
 
     fn on_follow(&mut self, trajectory: Trajectory, start_now: bool, t: f64, m: &Measurement) -> Outcome {
@@ -291,8 +320,7 @@ impl Flight {
         if !matches!(self.phase, Phase::Mission { .. }) {
             return Err("no mission under way");
         }
-        let target = self.reference_point(m);
-        self.hold(target, m.euler.z);
+        self.brake_to_hold(t, m);
         Ok(())
     }
 

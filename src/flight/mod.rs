@@ -308,9 +308,14 @@ pub struct Flight {
     events: Vec<Event>,
 }
 
+/// Below this height (m) and [`LANDED_SPEED`] the vehicle counts as landed.
+pub const LANDED_HEIGHT: f64 = 0.05;
+/// m/s; see [`LANDED_HEIGHT`].
+pub const LANDED_SPEED: f64 = 0.3;
+
 /// Landed: near the ground and nearly still.
 pub fn landed(m: &Measurement) -> bool {
-    m.position.z < 0.05 && m.velocity.norm() < 0.3
+    m.position.z < LANDED_HEIGHT && m.velocity.norm() < LANDED_SPEED
 }
 
 impl Flight {

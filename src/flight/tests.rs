@@ -166,10 +166,15 @@ fn pausing_holds_resuming_goes_on_and_a_new_current_item_is_flown_to() {
     assert_eq!(f.mission().1.current, 1);
     f.apply(&Action::PauseContinue(false), t, &m).unwrap();
     assert_eq!((f.mode(), f.mission().1.state), (Mode::Hold, State::Paused));
-    let paused_at = m.position;
+    // Paused at cruise speed (5 m/s): it brakes at MPC_ACC_HOR (1.5 m/s²), 8.3 m, in 3.3 s.
+    let (paused_at, speed) = (m.position, m.velocity.norm());
+    assert!((speed - 5.0).abs() < 1e-6, "{speed}");
     fly(&mut f, &mut t, &mut m, 1.0);
+    assert!(m.velocity.norm() < speed - 1.4 && m.velocity.norm() > speed - 1.6, "braking: {}", m.velocity);
+    fly(&mut f, &mut t, &mut m, 2.5);
     let held = m.position;
-    assert!((held - paused_at).norm() < 0.2, "holds where it paused: {held} {paused_at}");
+    assert!(((held - paused_at).norm() - 25.0 / 3.0).abs() < 0.2, "stops v²/2a on: {held} {paused_at}");
+    assert!(matches!(f.phase, Phase::Hold { .. }));
     fly(&mut f, &mut t, &mut m, 5.0);
     assert!((m.position - held).norm() < 1e-9, "and stays");
     f.apply(&Action::PauseContinue(true), t, &m).unwrap();

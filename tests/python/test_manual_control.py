@@ -134,7 +134,7 @@ def test_mavsdk_position_control(sitl):
                    [sum(c) / max(1, len(vel)) for c in zip(*vel)] if vel else [0, 0, 0])
             step(f"{what}: dN={out[0]:.2f} dE={out[1]:.2f} dAlt={out[2]:.2f} dYaw={out[3]:.1f} "
                  f"v_last_s={[round(x, 2) for x in out[4]]}")
-            d.wait_steady(lambda: d.speed() < 0.3, 0.5, 20, f"stopping after {what}")
+            d.wait_steady(lambda: d.speed() < 0.1, 1.0, 20, f"stopped after {what}")
             return out
 
         dn, de, da, _, v = leg((0.5, 0.0, 0.5, 0.0), 4.0, "forward stick x=0.5")
@@ -215,7 +215,7 @@ def test_rc_override_loiter(sitl):
             n, e = g.ne()
             out = (n - n0, e - e0, g.rel_alt() - a0)
             print(f"[ardupilot] {what}: dN={out[0]:.2f} dE={out[1]:.2f} dAlt={out[2]:.2f}", flush=True)
-            g.wait_steady(lambda: g.speed() < 0.3, 0.5, 20, f"stopping after {what}")
+            g.wait_steady(lambda: g.speed() < 0.1, 1.0, 20, f"stopped after {what}")
             return out
 
         # Centred: holds.

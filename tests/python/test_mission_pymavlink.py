@@ -3,8 +3,8 @@ as ground stations speak it: MISSION_ITEM_INT and the legacy MISSION_ITEM/MISSIO
 refusal with the old plan intact afterwards (download equal, MISSION_CURRENT ids unchanged), an
 abandoned upload, an upload interrupted by another client, MISSION_SET_CURRENT, CLEAR_ALL(255),
 persistence across a restart on the same --plans-dir, and flights: a raw mission (take-off,
-waypoints, a camera item, DO_JUMP, pause/continue, loiter, DO_SET_HOME, land), a geofence breach
-and a return to a rally point.
+waypoints, a camera item, DO_JUMP, pause/continue, loiter, DO_SET_HOME, land), a geofence breach,
+a return to a rally point, and a new plan uploaded while the old one is flown (MISSION_START).
 
 The clients connect with `udpout` to the vehicle's own port (14580+N, which answers every peer):
 instances past 9 all send their API link to 14549 (as PX4), so that port is not unique per
@@ -593,7 +593,8 @@ def test_refusals_keep_the_old_plan(sitl, gcs):
     _refusal(g, f, "fence polygon of 3 vertices saying 4", FENCE, R.MAV_MISSION_INVALID,
              [pos(v, 0, 0, 0, F_GLOBAL, 4, p4=0.0), pos(v, 30, 0, 0, F_GLOBAL, 4, p4=0.0),
               pos(v, 30, 30, 0, F_GLOBAL, 4, p4=0.0)])
-    _refusal(g, f, "fence polygon of 2 vertices", FENCE, R.MAV_MISSION_INVALID,
+    # The vertex's own count (param1) is below 3: that parameter is invalid.
+    _refusal(g, f, "fence polygon of 2 vertices", FENCE, R.MAV_MISSION_INVALID_PARAM1,
              [pos(v, 0, 0, 0, F_GLOBAL, 2, p4=0.0), pos(v, 30, 0, 0, F_GLOBAL, 2, p4=0.0)])
 
     # A repeated earlier seq is tolerated: re-requested next seq, upload accepted.
@@ -797,15 +798,21 @@ def test_raw_mission_flight(sitl, gcs):
     g.wait_steady(lambda: g.speed() < 0.3, 0.5, 20, "stopped after the pause")
     n0, e0 = g.ne()
     t0 = g.sim_ms
-    drift = [0.0]
+    a0, h0 = g.rel_alt(), g.heading_deg()
+    drift = [0.0, 0.0, 0.0]  # horizontal, vertical, heading
 
     def held():
         n, e = g.ne()
         drift[0] = max(drift[0], math.hypot(n - n0, e - e0))
+        drift[1] = max(drift[1], abs(g.rel_alt() - a0))
+        drift[2] = max(drift[2], angle_diff(g.heading_deg(), h0))
         return g.sim_ms - t0 >= 2000
 
     g.wait(held, 10, "2 s simulated of pause")
-    assert drift[0] < 0.5, f"drifted {drift[0]:.2f} m while paused"
+    failures = []
+    if not (drift[0] < 0.5 and drift[1] < 0.3 and drift[2] < 10.0):
+        failures.append(f"while paused (DO_PAUSE_CONTINUE 0) for 2 s: drifted {drift[0]:.2f} m horizontally, "
+                        f"{drift[1]:.2f} m vertically, heading {drift[2]:.1f} deg from {h0:.1f}")
     assert g.last["MISSION_CURRENT"].seq in (2, 3), f"current item {g.last['MISSION_CURRENT'].seq} while paused"
     g.command_long(mavlink.MAV_CMD_DO_PAUSE_CONTINUE, 1)
     g.next_current(lambda m: m.mission_state == STATE_ACTIVE, 3, "ACTIVE after DO_PAUSE_CONTINUE(1)")
@@ -817,7 +824,6 @@ def test_raw_mission_flight(sitl, gcs):
     until(lambda: 5 in reached_seqs(), 30, "the loiter at B done (MISSION_ITEM_REACHED 5)")
     until(lambda: not g.armed() and g.landed_state() == mavlink.MAV_LANDED_STATE_ON_GROUND, 90,
           "landed at C and disarmed")
-    failures = []
     nav = [s for s in reached_seqs() if s in (0, 1, 3, 5, 7)]
     if nav != [0, 1, 3, 1, 3, 5, 7]:
         failures.append(f"MISSION_ITEM_REACHED nav seqs {nav} (all {reached_seqs()}), expected 0,1,3,1,3,5,7")
@@ -980,4 +986,43 @@ def test_upload_while_flying_switches_plans(sitl, gcs):
                         f"mode {mc.mission_mode}, expected 1 / ACTIVE(3) / 1")
     if not g.in_mode(px4=(PX4_MAIN_AUTO, PX4_SUB_MISSION)):
         failures.append(f"left AUTO.MISSION during NAV_LOITER_UNLIM: custom_mode {g.hb.custom_mode:#x}")
+    assert not failures, "\n".join(failures) + f"\n{g.describe()}"
+
+
+@pytest.mark.parametrize("sitl", ["px4"], indirect=True)
+def test_geofence_circle_inclusion_breach_lands(sitl, gcs):
+    """A circle inclusion zone (5003, 12 m around home) with GF_ACTION 5: a goto 30 m east
+    breaches it, the vehicle lands (and disarms) just outside, with the STATUSTEXT."""
+    g = gcs
+    GF = mavlink.MAV_SYS_STATUS_GEOFENCE
+    g.upload_ok([pos(mavlink.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION, 0, 0, 0.0, frame=F_GLOBAL, p1=12.0, p4=0.0)], FENCE)
+    g.set_param("GF_ACTION", 5, int_param=True)
+    g.set_param("MPC_LAND_SPEED", 1.5)
+    g.arm_and_takeoff(4.0)
+    st = g.last["SYS_STATUS"]
+    assert st.onboard_control_sensors_present & GF and st.onboard_control_sensors_health & GF, (
+        f"SYS_STATUS geofence bit inside the fence: present {st.onboard_control_sensors_present:#x} "
+        f"health {st.onboard_control_sensors_health:#x}")
+    t0 = time.monotonic()
+    g.goto(0.0, 30.0, 4.0)
+    far = [0.0]
+    unhealthy = [False]
+
+    def watch():
+        far[0] = max(far[0], g.dist_to(0, 0))
+        s = g.last["SYS_STATUS"]
+        if s.onboard_control_sensors_present & GF and not s.onboard_control_sensors_health & GF:
+            unhealthy[0] = True
+        return any("geofence" in t.lower() for t in g.statustext_since(t0))
+
+    g.wait(watch, 30, "a STATUSTEXT containing 'Geofence'")
+    g.wait(lambda: (watch(), not g.armed() and g.landed_state() == mavlink.MAV_LANDED_STATE_ON_GROUND)[1], 60,
+           "landed and disarmed after the breach (GF_ACTION 5)")
+    d = g.dist_to(0, 0)
+    failures = []
+    if not (10.0 < d < 17.0) or far[0] > 17.0:
+        failures.append(f"landed {d:.2f} m from home (max {far[0]:.2f} m), inclusion circle 12 m")
+    if not unhealthy[0]:
+        failures.append("SYS_STATUS geofence bit never unhealthy during the breach")
+    print(f"circle breach: landed at {d:.2f} m (max {far[0]:.2f}); statustext {g.statustext_since(t0)}", flush=True)
     assert not failures, "\n".join(failures) + f"\n{g.describe()}"

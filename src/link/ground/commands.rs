@@ -37,6 +37,8 @@ use mavlink::MessageData;
 pub const FORCE_ARM_DISARM: f32 = 21196.0;
 /// Below this height a disarm in flight is allowed without the force code (on the ground).
 const DISARM_HEIGHT: f64 = 0.2;
+/// ARM_DISARM param1 at or above this arms (1), below disarms (0).
+const ARM_THRESHOLD: f32 = 0.5;
 /// The smallest take-off climb (m): a take-off to the current height still climbs a little.
 const MIN_TAKEOFF_CLIMB: f64 = 0.1;
 
@@ -191,7 +193,7 @@ pub fn arm_disarm(ctx: &mut Ctx, p: &[f32; 7]) -> MavResult {
         return MavResult::MAV_RESULT_DENIED;
     }
     let force = p[1] == FORCE_ARM_DISARM;
-    if p[0] >= 0.5 {
+    if p[0] >= ARM_THRESHOLD {
         if !force && !ctx.pilot.has_state() {
             ctx.refuse("Arming denied: no state estimate");
             return MavResult::MAV_RESULT_DENIED;

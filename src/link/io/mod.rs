@@ -375,10 +375,7 @@ impl Shell {
                 Effect::LoadParams { params, path, ack } => {
                     Inbound::ParamsLoaded { result: storage::load(*params, &path), ack }
                 }
-                Effect::SavePlan { path, text } => Inbound::PlanSaved {
-                    result: crate::fsutil::write_bytes_atomically(&path, text.as_bytes())
-                        .map_err(|e| format!("{}: {e}", path.display())),
-                },
+                Effect::SavePlan { path, text } => Inbound::PlanSaved { result: storage::save_plan(&path, &text) },
             };
             // The queue only refuses when the lockstep thread has gone: the ack has no one to go to.
             if inbox.blocking_send(inbound).is_ok() && waker.wake().is_err() {

@@ -136,8 +136,12 @@ pub struct Plan {
 }
 
 impl Plan {
-    /// FNV-1a over every field of every item; never 0 (which clients read as "no id").
+    /// FNV-1a over every field of every item; 0 for an empty plan (MAVLink: "no plan
+    /// loaded"), never 0 otherwise.
     pub fn id(&self) -> u32 {
+        if self.items.is_empty() {
+            return 0;
+        }
         let mut h: u32 = 0x811c_9dc5;
         let mut eat = |bytes: &[u8]| {
             for b in bytes {
@@ -290,7 +294,8 @@ mod tests {
         let a = Plan { items: vec![waypoint(1, 2, 3.0)] };
         let b = Plan { items: vec![waypoint(1, 2, 3.5)] };
         assert_ne!(a.id(), b.id());
-        assert_ne!(Plan::default().id(), 0);
+        assert_eq!(Plan::default().id(), 0, "no plan");
+        assert_ne!(Plan { items: vec![waypoint(0, 0, 0.0)] }.id(), 0);
     }
 
     #[test]
