@@ -847,7 +847,14 @@ def test_raw_mission_flight(sitl, gcs):
     if len(pb) < 2 or any(d > 1.0 for d in pb):
         failures.append(f"passes over B (closest, m): {pb}, expected 2 within 1.0 m")
     # Heading on the first leg A->B (yaw NaN, MPC_YAW_MODE 0: face the waypoint = east, 90 deg).
-    mid = [h for (_, n, e, alt, h, seq, sp) in track if seq == 3 and abs(n - 10) < 1.5 and 4.0 < e < 7.0 and sp > 1.0]
+    # Only the first pass, after the continue: the pause 3 m past A (about 3 m/s) brakes to a stop
+    # about 3 m further on, and the leg resumes from there. (On the second pass, after the
+    # DO_JUMP from B back to A, the vehicle turns 180 degrees at 45 deg/s while it flies, and is
+    # mid-turn mid-leg.)
+    first = next(i for i, row in enumerate(track) if row[5] == 3)
+    end = next((i for i in range(first, len(track)) if track[i][5] != 3), len(track))
+    mid = [h for (_, n, e, alt, h, seq, sp) in track[first:end]
+           if abs(n - 10) < 1.5 and 7.0 < e < 9.5 and sp > 1.0]
     if not mid or max(angle_diff(h, 90.0) for h in mid) > 15.0:
         failures.append(f"heading mid-leg A->B: {[round(h) for h in mid[:8]]}, expected 90 +- 15 deg")
     # The loiter at B lasted >= 2 s simulated.

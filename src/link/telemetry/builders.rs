@@ -296,7 +296,6 @@ fn home_position(v: &View) -> MavMessage {
         approach_y: f32::NAN,
         approach_z: f32::NAN,
         time_usec: v.time_usec(),
-        ..Default::default()
     })
 }
 
