@@ -163,9 +163,9 @@ struct SpeedGauge {
 const SPEED_WINDOW: Duration = Duration::from_secs(1);
 
 impl SpeedGauge {
-    /// A new measurement once a window has passed (and simulated time moved forward).
-    fn sample(&mut self, sim_usec: u64) -> Option<f64> {
-        let now = Instant::now();
+    /// A new measurement at wall time `now` once a window has passed (and simulated time
+    /// moved forward).
+    fn sample(&mut self, now: Instant, sim_usec: u64) -> Option<f64> {
         let Some((t0, s0)) = self.mark else {
             self.mark = Some((now, sim_usec));
             return None;
@@ -237,12 +237,13 @@ impl Vehicle {
     }
 
     /// Wall-clock work: the mission transfer's retries and timeouts, the speed factor.
-    fn wall_clock(&mut self, since_start: Duration, speed: &mut SpeedGauge) {
-        let ticked = self.ground.tick(since_start);
+    fn wall_clock(&mut self, started: Instant, speed: &mut SpeedGauge) {
+        let now = Instant::now();
+        let ticked = self.ground.tick(now.duration_since(started));
         if !ticked.is_empty() {
             self.pending.add(ticked, true);
         }
-        if let Some(factor) = speed.sample(self.sim_time_usec) {
+        if let Some(factor) = speed.sample(now, self.sim_time_usec) {
             self.pilot.set_speed_factor(factor);
         }
     }
@@ -291,7 +292,7 @@ pub fn run(opts: RunOptions, stop: Arc<AtomicBool>, mut plant_gone: impl FnMut()
     let mut speed = SpeedGauge::default();
     let mut last_wall_heartbeat = Instant::now() - WALL_HEARTBEAT * 2;
     while !stop.load(Ordering::Relaxed) {
-        v.wall_clock(started.elapsed(), &mut speed);
+        v.wall_clock(started, &mut speed);
         let inbox = &v.io.inbox;
         let event = v.sim.poll(&mut v.estimator, POLL_TIMEOUT, || !inbox.is_empty());
         match event {

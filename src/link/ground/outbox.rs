@@ -134,6 +134,15 @@ impl Outbox {
         self.log.extend(other.log);
     }
 
+    /// Every message frame with its destination, in order (not the raw acks of unknown
+    /// command ids).
+    pub fn messages(&self) -> impl Iterator<Item = (Dest, &MavMessage)> {
+        self.frames.iter().filter_map(|o| match &o.frame {
+            Frame::Message(m) => Some((o.dest, m.as_ref())),
+            Frame::UnknownCommandAck { .. } => None,
+        })
+    }
+
     pub fn is_empty(&self) -> bool {
         self.frames.is_empty() && self.effects.is_empty() && self.log.is_empty()
     }

@@ -299,13 +299,7 @@ impl Rig {
 
 /// Every message frame with its destination.
 fn messages(out: &Outbox) -> Vec<(Dest, &MavMessage)> {
-    out.frames
-        .iter()
-        .filter_map(|o| match &o.frame {
-            Frame::Message(m) => Some((o.dest, m.as_ref())),
-            Frame::UnknownCommandAck { .. } => None,
-        })
-        .collect()
+    out.messages().collect()
 }
 
 /// The message ids of every message frame, in order.

@@ -16,7 +16,7 @@
 
 #![allow(deprecated)]
 
-use super::store::StoredItem;
+use super::store::{is_global, StoredItem};
 use mavlink::dialects::common::{MavCmd, MavFrame, MavMissionResult, MavMissionType};
 use num_traits::ToPrimitive;
 
@@ -45,16 +45,11 @@ fn refuse<T>(result: MavMissionResult, why: String) -> Result<T, Refusal> {
     Err((result, why))
 }
 
-/// True for the frames a positional item may use.
+/// True for the frames a positional item may use: the global ones, but not the terrain
+/// frames (the SITL has no terrain data).
 fn global_frame(frame: MavFrame) -> bool {
-    use MavFrame as F;
-    matches!(
-        frame,
-        F::MAV_FRAME_GLOBAL
-            | F::MAV_FRAME_GLOBAL_INT
-            | F::MAV_FRAME_GLOBAL_RELATIVE_ALT
-            | F::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
-    )
+    is_global(frame)
+        && !matches!(frame, MavFrame::MAV_FRAME_GLOBAL_TERRAIN_ALT | MavFrame::MAV_FRAME_GLOBAL_TERRAIN_ALT_INT)
 }
 
 /// Whether a command carries a position, or is flown without one, or is not flown at all.

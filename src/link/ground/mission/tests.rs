@@ -6,7 +6,7 @@
 use super::*;
 use crate::control::{Measurement, V3};
 use crate::flight::plan::Plan as TimedPlan;
-use crate::link::ground::outbox::{Dest, Frame, Incoming, LinkId, Route};
+use crate::link::ground::outbox::{Dest, Incoming, LinkId, Route};
 use crate::link::personality::Personality;
 use crate::params::ParamStore;
 use hil::geo::Home;
@@ -100,10 +100,7 @@ impl Rig {
 }
 
 fn first(out: &Outbox, pick: impl Fn(&MavMessage) -> bool) -> Option<MavMessage> {
-    out.frames.iter().find_map(|o| match &o.frame {
-        Frame::Message(m) if pick(m) => Some((**m).clone()),
-        _ => None,
-    })
+    out.messages().find(|(_, m)| pick(m)).map(|(_, m)| m.clone())
 }
 
 fn requested(out: &Outbox) -> Option<u16> {

@@ -8,7 +8,7 @@
 
 use crate::control::{Measurement, V3};
 use crate::flight::plan::Plan;
-use crate::link::ground::outbox::{Dest, Frame, Incoming, LinkId, Outbox, Route};
+use crate::link::ground::outbox::{Dest, Incoming, LinkId, Outbox, Route};
 use crate::link::ground::{GroundStation, DEFAULT_UNIX_START_USEC};
 use crate::link::personality::Personality;
 use crate::params::ParamStore;
@@ -128,13 +128,7 @@ fn sensor_sample(time_usec: u64) -> HIL_SENSOR_DATA {
 
 /// Every message frame with its destination.
 fn messages(out: &Outbox) -> Vec<(Dest, &MavMessage)> {
-    out.frames
-        .iter()
-        .filter_map(|o| match &o.frame {
-            Frame::Message(m) => Some((o.dest, m.as_ref())),
-            Frame::UnknownCommandAck { .. } => None,
-        })
-        .collect()
+    out.messages().collect()
 }
 
 /// The one COMMAND_ACK of `out`, checked to go back to the sender.
