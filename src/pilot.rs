@@ -6,6 +6,7 @@ use crate::control::cascade::Outer;
 use crate::control::mixer::Mixer;
 use crate::control::rate::{RateInput, RateLaw};
 use crate::control::{Cascade, CascadeOutput, CascadeState, Measurement, V3};
+use crate::flight::bounds::VelocityLimits;
 use crate::flight::geofence::{Action as FenceAction, Fence, Zone};
 use crate::flight::mission::{Mission, Progress};
 use crate::flight::plan::Plan;
@@ -85,6 +86,15 @@ fn limits_of(p: &ParamStore) -> FlightLimits {
         stick_fail_delay: p.get(Param::COM_FAIL_ACT_T),
         stick_loss_action: p.get(Param::NAV_RC_ACT) as i32,
         speed_factor: 1.0,
+        setpoint_velocity: VelocityLimits {
+            horizontal: p.get(Param::MPC_XY_VEL_MAX),
+            up: p.get(Param::MPC_Z_VEL_MAX_UP),
+            down: p.get(Param::MPC_Z_VEL_MAX_DN),
+        },
+        max_tilt: p.get(Param::MPC_TILTMAX_AIR).to_radians(),
+        link_timeout: p.get(Param::COM_DL_LOSS_T),
+        link_loss_action: p.get(Param::NAV_DLL_ACT) as i32,
+        offboard_loss_action: p.get(Param::COM_OBL_RC_ACT) as i32,
     }
 }
 
@@ -282,6 +292,16 @@ impl Pilot {
 
     /// Simulated seconds per wall-clock second, measured by the shell: client timeouts
     /// scale with it.
+    /// A ground station's HEARTBEAT arrived: the data link is alive.
+    pub fn ground_station_heartbeat(&mut self) {
+        self.flight.ground_station_heartbeat();
+    }
+
+    /// The failsafe flying the vehicle, if any.
+    pub fn failsafe(&self) -> Option<crate::flight::failsafe::Failsafe> {
+        self.flight.failsafe()
+    }
+
     pub fn set_speed_factor(&mut self, factor: f64) {
         if factor.is_finite() {
             self.flight.limits.speed_factor = factor.clamp(1.0, 1e6);

@@ -92,7 +92,8 @@ impl Pending {
         Self { outbox: Outbox::default(), urgent: false, since: Instant::now() }
     }
 
-    fn add(&mut self, out: Outbox, urgent: bool) {
+    fn add(&mut self, mut out: Outbox, urgent: bool) {
+        out.broadcast_refusals();
         if self.outbox.frames.is_empty() {
             self.since = Instant::now();
         }

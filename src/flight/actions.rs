@@ -3,7 +3,7 @@
 
 use super::mission::{Progress, State};
 use super::path::Path;
-use super::{Action, Flight, Mode, Phase, RtlLeg, Setpoint, GROUND_HEIGHT, SETPOINT_FRESH};
+use super::{bounds, Action, Flight, Mode, Phase, RtlLeg, Setpoint, GROUND_HEIGHT, SETPOINT_FRESH};
 use crate::control::trajectory::Trajectory;
 use crate::control::{Measurement, V3};
 
@@ -31,10 +31,7 @@ impl Flight {
             Action::Land => self.on_land(t, m),
             Action::ReturnToLaunch => self.on_return(t, m),
             Action::Offboard { guided } => self.offboard(guided, t, m).map(|done| adopt = !done),
-            Action::Setpoint(sp) => {
-                self.setpoint(sp, t);
-                Ok(())
-            }
+            Action::Setpoint(sp) => self.on_setpoint(sp, t),
             Action::ChangeSpeed(v) => self.on_change_speed(v),
             Action::Mission => self.start_mission(None, false, t, m),
             Action::MissionStart { first } => self.start_mission(first, true, t, m),
@@ -47,6 +44,10 @@ impl Flight {
         };
         if result.is_ok() && adopt {
             self.adopt_pending_setpoint(t);
+        }
+        if result.is_ok() && !matches!(action, Action::Setpoint(_) | Action::Sticks(_) | Action::ChangeSpeed(_)) {
+            // A client's own command takes over from a failsafe.
+            self.clear_failsafe();
         }
         if was_mission && !matches!(self.phase, Phase::Mission { .. }) {
             self.pause_mission();
@@ -158,8 +159,8 @@ impl Flight {
     }
 
     fn on_change_speed(&mut self, v: f64) -> Outcome {
-        if !(v.is_finite() && v > 0.0) {
-            return Err("speed must be positive");
+        if bounds::check_speed(v).is_err() {
+            return Err("speed out of range");
         }
         self.limits.cruise_speed = v;
         Ok(())
@@ -229,6 +230,27 @@ impl Flight {
     }
 
     /// A new external set point: flown in offboard, otherwise kept for the next switch.
+    /// An external set point, bounded first: targets far from home are refused, velocities
+    /// clamped to the set-point limits, the attitude's tilt to the position loop's.
+    fn on_setpoint(&mut self, sp: Setpoint, t: f64) -> Outcome {
+        let sp = match sp {
+            Setpoint::Position { position, velocity, yaw, yaw_rate } => {
+                if position.is_some_and(|p| bounds::check_target(&p, &self.home).is_err()) {
+                    return Err("set point out of range");
+                }
+                let velocity = velocity.map(|v| bounds::clamp_velocity(&v, &self.limits.setpoint_velocity));
+                Setpoint::Position { position, velocity, yaw, yaw_rate }
+            }
+            Setpoint::Attitude { euler, thrust } => {
+                let tilt = self.limits.max_tilt;
+                let euler = V3::new(euler.x.clamp(-tilt, tilt), euler.y.clamp(-tilt, tilt), euler.z);
+                Setpoint::Attitude { euler, thrust }
+            }
+        };
+        self.setpoint(sp, t);
+        Ok(())
+    }
+
     fn setpoint(&mut self, sp: Setpoint, t: f64) {
         match &mut self.phase {
             Phase::Offboard { setpoint, last, hold, .. } => {

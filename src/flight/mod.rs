@@ -16,6 +16,8 @@
 //! SITL does, so that a sped-up simulation does not see a healthy stream as lost.
 
 pub mod actions;
+pub mod bounds;
+pub mod failsafe;
 pub mod geofence;
 pub mod legs;
 pub mod mission;
@@ -214,6 +216,16 @@ pub struct FlightLimits {
     pub stick_loss_action: i32,
     /// Simulated seconds per wall-clock second (≥ 1): scales the client timeouts.
     pub speed_factor: f64,
+    /// Velocity limits of external set points (MPC_XY_VEL_MAX, MPC_Z_VEL_MAX_UP / _DN).
+    pub setpoint_velocity: bounds::VelocityLimits,
+    /// MPC_TILTMAX_AIR, rad: the largest tilt of an attitude set point.
+    pub max_tilt: f64,
+    /// COM_DL_LOSS_T, s of the client's time.
+    pub link_timeout: f64,
+    /// NAV_DLL_ACT ([`failsafe::Reaction::of_link_loss`]).
+    pub link_loss_action: i32,
+    /// COM_OBL_RC_ACT ([`failsafe::Reaction::of_offboard_loss`]).
+    pub offboard_loss_action: i32,
 }
 
 impl Default for FlightLimits {
@@ -239,6 +251,11 @@ impl Default for FlightLimits {
             stick_fail_delay: 5.0,
             stick_loss_action: 2,
             speed_factor: 1.0,
+            setpoint_velocity: bounds::VelocityLimits::default(),
+            max_tilt: 35f64.to_radians(),
+            link_timeout: 10.0,
+            link_loss_action: 0,
+            offboard_loss_action: 0,
         }
     }
 }
@@ -305,6 +322,8 @@ pub struct Flight {
     sticks_lost: Option<f64>,
     /// Where the return to launch under way lands.
     rtl_target: V3,
+    /// The client-loss failsafes ([`failsafe`]).
+    watch: failsafe::Watch,
     events: Vec<Event>,
 }
 
@@ -340,6 +359,7 @@ impl Flight {
             sticks: None,
             sticks_lost: None,
             rtl_target: V3::zeros(),
+            watch: failsafe::Watch::default(),
             events: Vec::new(),
         }
     }
@@ -415,6 +435,8 @@ impl Flight {
         self.now = t;
         let command = self.advance(t, m);
         self.check_fence(m);
+        self.check_data_link(t, m);
+        self.check_failsafe_landing(t, m);
         self.last_update = t;
         command
     }
@@ -573,17 +595,21 @@ impl Flight {
     ) -> Command {
         // GUIDED keeps a position target until the next one (ArduCopter); streams of
         // velocity or attitude set points, and every offboard set point, time out.
-        let persistent = guided && matches!(setpoint, Some(Setpoint::Position { position: Some(_), .. }));
+        let persistent = guided && failsafe::persists_in_guided(setpoint);
         let timeout = self.limits.client_timeout(self.limits.setpoint_timeout);
         let lost = !persistent && t - last > timeout;
         let Some(sp) = setpoint.filter(|_| !lost) else {
+            if !guided {
+                // PX4 leaves offboard for COM_OBL_RC_ACT; the new phase flies from this step.
+                self.offboard_lost(false, t, m);
+                return self.advance(t, m);
+            }
             let target = hold.unwrap_or(m.position);
             if hold.is_none() {
+                if setpoint.is_some() {
+                    self.offboard_lost(true, t, m);
+                }
                 self.phase = Phase::Offboard { setpoint: None, last, guided, hold: Some(target), yaw: m.euler.z };
-            }
-            if !guided && t - last > timeout + self.limits.hold_before_land {
-                self.ramp = (t, m.position.z);
-                self.phase = Phase::Land { x: target.x, y: target.y, yaw };
             }
             return Command::Track(Reference::hold(target, yaw));
         };
@@ -644,6 +670,8 @@ impl Flight {
         self.now = 0.0;
         self.last_update = 0.0;
         self.ramp.0 = 0.0;
+        self.watch.last_heartbeat = self.watch.last_heartbeat.map(|_| 0.0);
+        self.watch.land_at = self.watch.land_at.map(|_| self.limits.hold_before_land);
         match self.phase {
             Phase::Takeoff { target, yaw } => self.phase = Phase::Hold { target, yaw },
             Phase::Move { path, yaw, .. } => self.phase = Phase::Hold { target: path.to, yaw },

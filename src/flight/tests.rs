@@ -74,10 +74,18 @@ fn offboard_needs_a_set_point_and_falls_back_to_hold_then_land() {
     f.apply(&Action::Setpoint(sp), 1.0, &m).unwrap();
     f.apply(&Action::Offboard { guided: false }, 1.0, &m).unwrap();
     assert_eq!(track(f.update(1.1, &m)).velocity, V3::new(2.0, 0.0, 0.0));
-    // The stream stops: hold after the timeout, land after the hold time.
+    // The stream stops: offboard is left for a hold after the timeout (announced), and the
+    // hold lands after COM_OBL_LAND_T.
     assert_eq!(track(f.update(2.5, &m)).velocity, V3::zeros());
-    assert_eq!(f.mode(), Mode::Offboard);
-    f.update(8.5, &m);
+    assert_eq!(f.mode(), Mode::Hold);
+    assert_eq!(f.failsafe(), Some(super::failsafe::Failsafe::Offboard));
+    assert!(f
+        .take_events()
+        .iter()
+        .any(|e| matches!(e, Event::Notice { text, .. } if text == "Offboard lost: holding")));
+    f.update(7.4, &m);
+    assert_eq!(f.mode(), Mode::Hold);
+    f.update(7.6, &m);
     assert_eq!(f.mode(), Mode::Land);
 }
 

@@ -155,4 +155,13 @@ parameters! {
     COM_RC_LOSS_T: Real32, 0.5, 0.0, 35.0, "s", "Sticks older than this (wall time, scaled by the speed factor) count as lost: hold";
     COM_FAIL_ACT_T: Real32, 5.0, 0.0, 25.0, "s", "After losing the sticks: hold this long, then take NAV_RC_ACT";
     NAV_RC_ACT: Int32, 2.0, 0.0, 3.0, "", "Stick loss: 0 keep holding, 1 hold, 2 return, 3 land";
+    // Input limits, failsafes and command authority (issue 9).
+    MPC_XY_VEL_MAX: Real32, 12.0, 0.5, 20.0, "m/s", "Largest horizontal speed of an offboard velocity set point (faster ones are clamped)";
+    COM_OBL_RC_ACT: Int32, 0.0, 0.0, 7.0, "", "Offboard loss: 0 position, 1 altitude, 2 manual, 5 hold (all hold, then land after COM_OBL_LAND_T), 3 return, 4 land, 6 terminate, 7 disarm (both flown as land)";
+    NAV_DLL_ACT: Int32, 0.0, 0.0, 6.0, "", "Ground-station link loss: 0 off, 1 hold, 2 return, 3 land, 5 terminate, 6 lockdown (both flown as land)";
+    COM_DL_LOSS_T: Real32, 10.0, 5.0, 300.0, "s", "No ground-station HEARTBEAT for this long (wall time, scaled by the speed factor) is a link loss";
+    SYSID_ENFORCE: Int32, 0.0, 0.0, 1.0, "", "1: only the listed ground stations (SYSID_MYGCS, _2, _3) may command the vehicle";
+    SYSID_MYGCS: Int32, 255.0, 1.0, 255.0, "", "The ground station's system id allowed to command when SYSID_ENFORCE is 1";
+    SYSID_MYGCS_2: Int32, 0.0, 0.0, 255.0, "", "A second allowed ground-station system id (0 = none)";
+    SYSID_MYGCS_3: Int32, 0.0, 0.0, 255.0, "", "A third allowed ground-station system id (0 = none)";
 }

@@ -21,7 +21,7 @@
 use super::outbox::{Dest, Effect, Frame, Outbox, Outgoing, PendingAck, Route};
 use super::{modes, params, refuse, GroundStation, Sender};
 use crate::control::V3;
-use crate::flight::Action;
+use crate::flight::{bounds, Action};
 use crate::link::telemetry::builders;
 use crate::params::{Param, DEFINITIONS};
 use crate::pilot::Pilot;
@@ -250,6 +250,10 @@ pub fn takeoff(ctx: &mut Ctx, cmd: &Command) -> MavResult {
     } else {
         ctx.pilot.params().get(Param::MIS_TAKEOFF_ALT)
     };
+    if !(altitude.is_finite() && altitude <= bounds::MAX_TARGET_HEIGHT) {
+        ctx.refuse(&format!("Takeoff denied: altitude {altitude:.0} m out of range"));
+        return MavResult::MAV_RESULT_DENIED;
+    }
     if !ctx.pilot.armed() {
         ctx.refuse("Takeoff denied: not armed");
         return MavResult::MAV_RESULT_DENIED;
@@ -284,8 +288,13 @@ pub fn reposition(ctx: &mut Ctx, cmd: &Command) -> MavResult {
         None => (f64::from(p[4]), f64::from(p[5]), f64::from(p[6]), MavFrame::MAV_FRAME_GLOBAL),
     };
     let has_position = lat.is_finite() && lon.is_finite() && (lat != 0.0 || lon != 0.0);
-    if has_position && (lat.abs() > 90.0 || lon.abs() > 180.0) {
-        ctx.refuse(&format!("DO_REPOSITION: lat {lat} / lon {lon} out of range"));
+    if let (true, Err(why)) = (has_position, bounds::check_lat_lon(lat, lon)) {
+        ctx.refuse(&format!("DO_REPOSITION: {why}"));
+        return MavResult::MAV_RESULT_DENIED;
+    }
+    let speed = (p[0].is_finite() && p[0] > 0.0).then_some(f64::from(p[0]));
+    if let Some(Err(why)) = speed.map(bounds::check_speed) {
+        ctx.refuse(&format!("DO_REPOSITION: {why}"));
         return MavResult::MAV_RESULT_DENIED;
     }
     let current = ctx.pilot.last_measurement.unwrap_or_default();
@@ -301,19 +310,29 @@ pub fn reposition(ctx: &mut Ctx, cmd: &Command) -> MavResult {
     } else {
         V3::new(current.position.x, current.position.y, height)
     };
-    if p[0].is_finite() && p[0] > 0.0 && ctx.pilot.apply(&Action::ChangeSpeed(f64::from(p[0]))).is_err() {
+    if let Err(why) = bounds::check_target(&target, &ctx.pilot.home()) {
+        ctx.refuse(&format!("DO_REPOSITION: {why}"));
+        return MavResult::MAV_RESULT_DENIED;
+    }
+    if speed.is_some_and(|v| ctx.pilot.apply(&Action::ChangeSpeed(v)).is_err()) {
         ctx.refuse("DO_REPOSITION: speed refused");
     }
     let yaw = p[3].is_finite().then(|| -f64::from(p[3]));
     ctx.run(&Action::Reposition { position: target, yaw })
 }
 
-/// MAV_CMD_DO_CHANGE_SPEED: param2 the speed in m/s; −1 or NaN leaves it unchanged.
+/// MAV_CMD_DO_CHANGE_SPEED: param2 the speed in m/s; −1 or NaN leaves it unchanged. A speed
+/// above MPC_XY_CRUISE's range is DENIED.
 pub fn change_speed(ctx: &mut Ctx, p: &[f32; 7]) -> MavResult {
     if !(p[1].is_finite() && p[1] > 0.0) {
         return MavResult::MAV_RESULT_ACCEPTED;
     }
-    ctx.run(&Action::ChangeSpeed(f64::from(p[1])))
+    let speed = f64::from(p[1]);
+    if let Err(why) = bounds::check_speed(speed) {
+        ctx.refuse(&format!("DO_CHANGE_SPEED: {why}"));
+        return MavResult::MAV_RESULT_DENIED;
+    }
+    ctx.run(&Action::ChangeSpeed(speed))
 }
 
 /// MAV_CMD_SET_MESSAGE_INTERVAL: param1 the message id, param2 the interval in µs (0 or NaN:
@@ -361,8 +380,16 @@ pub fn request_protocol_version(ctx: &mut Ctx) -> MavResult {
 }
 
 /// MAV_CMD_PREFLIGHT_STORAGE: param1 1 writes the parameters to the parameter file
-/// (atomically), 0 reads them back; both are the shell's work, acknowledged when done.
+/// (atomically), 0 reads them back; both are the shell's work, acknowledged when done. NaN is
+/// "no action" (ACCEPTED). Armed, the file is not touched: TEMPORARILY_REJECTED, as PX4 does.
 pub fn preflight_storage(ctx: &mut Ctx, p: &[f32; 7]) -> Ack {
+    if p[0].is_nan() {
+        return Ack::Now(MavResult::MAV_RESULT_ACCEPTED);
+    }
+    if ctx.pilot.armed() {
+        ctx.refuse("PREFLIGHT_STORAGE: not while armed");
+        return Ack::Now(MavResult::MAV_RESULT_TEMPORARILY_REJECTED);
+    }
     let params = Box::new(ctx.pilot.params().clone());
     let path = ctx.gs.params_file.clone();
     let ack = ctx.pending();

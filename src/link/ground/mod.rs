@@ -21,11 +21,13 @@
 // frames, REQUEST_AUTOPILOT_CAPABILITIES): they must be understood.
 #![allow(deprecated)]
 
+pub mod authority;
 pub mod commands;
 pub mod mission;
 pub mod modes;
 pub mod outbox;
 pub mod params;
+pub mod refusals;
 pub mod services;
 pub mod setpoints;
 pub mod sticks;
@@ -43,7 +45,9 @@ use crate::params::ParamStore;
 use crate::pilot::Pilot;
 use commands::Command;
 use hil::geo::{Home, LocalTangentPlane};
-use mavlink::dialects::common::{MavMessage, MavResult, MavSeverity, HIL_SENSOR_DATA, MISSION_CURRENT_DATA, PING_DATA};
+use mavlink::dialects::common::{
+    MavAutopilot, MavMessage, MavResult, MavType, HEARTBEAT_DATA, HIL_SENSOR_DATA, MISSION_CURRENT_DATA, PING_DATA,
+};
 use mavlink::{MavHeader, MessageData};
 use std::path::PathBuf;
 
@@ -76,6 +80,8 @@ pub struct GroundStation {
     pub clock: std::time::Duration,
     /// Scratch for [`Self::telemetry_due`].
     due: Vec<u32>,
+    /// Refusal texts per client, rate-limited.
+    pub refusal_texts: refusals::RefusalTexts,
 }
 
 /// The sender of a request: where to answer and whom to address.
@@ -106,6 +112,7 @@ impl GroundStation {
             missions: mission::Missions::default(),
             clock: std::time::Duration::ZERO,
             due: Vec::new(),
+            refusal_texts: refusals::RefusalTexts::default(),
         }
     }
 
@@ -145,9 +152,14 @@ impl GroundStation {
                     Some((seq, kind)) => mission::undecodable_item(self, sender, seq, kind, u.command, &mut out),
                     None => commands::unknown(&mut out, sender, u.command),
                 }
+                self.refusal_texts.deliver(&mut out, sender.route, self.clock);
                 return out;
             }
         };
+        if authority::refused(self, pilot, sender, &message, &mut out) {
+            self.refusal_texts.deliver(&mut out, sender.route, self.clock);
+            return out;
+        }
         match *message {
             MavMessage::PARAM_REQUEST_LIST(p) if self.for_us(p.target_system, p.target_component) => {
                 params::request_list(self, pilot, sender, &mut out);
@@ -172,12 +184,18 @@ impl GroundStation {
                 self.setpoint(pilot, sp, false, &mut out);
             }
             MavMessage::SET_POSITION_TARGET_GLOBAL_INT(s) if self.for_us(s.target_system, s.target_component) => {
-                let sp = setpoints::global(&s, &self.home, &self.plane);
+                let sp = setpoints::global(&s, &self.home, &self.plane, &pilot.home());
                 self.setpoint(pilot, sp, true, &mut out);
             }
             MavMessage::SET_ATTITUDE_TARGET(s) if self.for_us(s.target_system, s.target_component) => {
                 let sp = setpoints::attitude(&s, pilot);
                 self.setpoint(pilot, sp, false, &mut out);
+            }
+            // A ground station's heartbeat keeps the data link alive (NAV_DLL_ACT).
+            MavMessage::HEARTBEAT(h)
+                if is_ground_station(&h) && authority::allowed(pilot.params(), sender.header.system_id) =>
+            {
+                pilot.ground_station_heartbeat();
             }
             // A PING to everyone is a request; one with a target is somebody's reply.
             MavMessage::PING(p)
@@ -198,6 +216,7 @@ impl GroundStation {
         if pilot.has_events() {
             mission::events(self, pilot, &mut out);
         }
+        self.refusal_texts.deliver(&mut out, sender.route, self.clock);
         out
     }
 
@@ -208,6 +227,7 @@ impl GroundStation {
         if mission::busy(self) {
             mission::tick(self, &mut out);
         }
+        out.broadcast_refusals();
         out
     }
 
@@ -219,14 +239,17 @@ impl GroundStation {
     }
 
     /// A set point for the flight layer (refused with a STATUSTEXT when it does not decode).
-    fn setpoint(&mut self, pilot: &mut Pilot, sp: Result<Setpoint, &str>, global: bool, out: &mut Outbox) {
+    fn setpoint(&mut self, pilot: &mut Pilot, sp: Result<Setpoint, String>, global: bool, out: &mut Outbox) {
         let sp = match sp {
             Ok(sp) => sp,
+            Err(why) => return refuse(out, &why),
+        };
+        // Outside offboard a set point is kept for the next switch (MAVSDK sends one with the
+        // mode change); the flight layer refuses only what is out of its bounds.
+        let accepted = match pilot.apply(&Action::Setpoint(sp)) {
+            Ok(()) => true,
             Err(why) => return refuse(out, why),
         };
-        // A set point is never refused by the flight layer: outside offboard it is kept for
-        // the next switch (MAVSDK sends one with the mode change).
-        let accepted = pilot.apply(&Action::Setpoint(sp)).is_ok();
         let holding = pilot.mode() == crate::flight::Mode::Hold && pilot.flying();
         if accepted && global && holding && self.personality.global_setpoint_enters_guided() {
             let before = (pilot.armed(), pilot.mode());
@@ -302,6 +325,7 @@ impl GroundStation {
             }
         };
         commands::ack(&mut out, ack.route, ack.command, result, ack.target);
+        self.refusal_texts.deliver(&mut out, ack.route, self.clock);
         out
     }
 
@@ -312,6 +336,7 @@ impl GroundStation {
         if let Err(e) = saved {
             refuse(&mut out, &format!("saving the plan: {e}"));
         }
+        out.broadcast_refusals();
         out
     }
 
@@ -326,11 +351,19 @@ impl GroundStation {
             }
         };
         commands::ack(&mut out, ack.route, ack.command, result, ack.target);
+        self.refusal_texts.deliver(&mut out, ack.route, self.clock);
         out
     }
 }
 
-/// A refusal's STATUSTEXT (the protocol's own error goes out beside it).
+/// True for a HEARTBEAT of a ground station or an API (MAVSDK, MAVProxy and QGC say GCS; a
+/// script without a vehicle says no autopilot).
+fn is_ground_station(h: &HEARTBEAT_DATA) -> bool {
+    h.mavtype == MavType::MAV_TYPE_GCS || h.autopilot == MavAutopilot::MAV_AUTOPILOT_INVALID
+}
+
+/// A refusal's STATUSTEXT (the protocol's own error goes out beside it), for the client whose
+/// request it refuses ([`refusals`]).
 pub fn refuse(out: &mut Outbox, why: &str) {
-    out.status(MavSeverity::MAV_SEVERITY_WARNING, why);
+    out.refusal(why);
 }

@@ -108,6 +108,10 @@ pub struct Outbox {
     pub effects: Vec<Effect>,
     /// Lines for the operator's log (refusals and events, as the STATUSTEXTs say them).
     pub log: Vec<String>,
+    /// Refusals of one client's request, not yet addressed: the core sends each as a
+    /// STATUSTEXT to the client that asked, rate-limited
+    /// ([`crate::link::ground::GroundStation::handle`]); left over, they go to everyone.
+    pub refusals: Vec<String>,
 }
 
 impl Outbox {
@@ -127,11 +131,26 @@ impl Outbox {
         self.log.push(text.to_string());
     }
 
+    /// A refusal of the current request: a warning STATUSTEXT for the client that sent it,
+    /// and the same line in the log.
+    pub fn refusal(&mut self, text: &str) {
+        self.refusals.push(text.to_string());
+        self.log.push(text.to_string());
+    }
+
+    /// Sends the refusals not yet addressed to everyone.
+    pub fn broadcast_refusals(&mut self) {
+        for text in std::mem::take(&mut self.refusals) {
+            self.broadcast(status_text(MavSeverity::MAV_SEVERITY_WARNING, &text));
+        }
+    }
+
     /// Appends everything of `other`.
     pub fn extend(&mut self, other: Outbox) {
         self.frames.extend(other.frames);
         self.effects.extend(other.effects);
         self.log.extend(other.log);
+        self.refusals.extend(other.refusals);
     }
 
     /// Every message frame with its destination, in order (not the raw acks of unknown
@@ -144,7 +163,7 @@ impl Outbox {
     }
 
     pub fn is_empty(&self) -> bool {
-        self.frames.is_empty() && self.effects.is_empty() && self.log.is_empty()
+        self.frames.is_empty() && self.effects.is_empty() && self.log.is_empty() && self.refusals.is_empty()
     }
 }
 

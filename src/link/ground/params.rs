@@ -16,7 +16,7 @@ use crate::pilot::Pilot;
 use mavlink::dialects::common::{MavMessage, MavParamType, PARAM_REQUEST_READ_DATA, PARAM_SET_DATA, PARAM_VALUE_DATA};
 
 /// The `param_id` of a message as text.
-fn id_of(c: &mavlink::types::CharArray<16>) -> String {
+pub fn id_of(c: &mavlink::types::CharArray<16>) -> String {
     c.to_str().unwrap_or("").trim_end_matches('\0').to_string()
 }
 

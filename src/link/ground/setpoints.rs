@@ -8,13 +8,18 @@
 //! * SET_ATTITUDE_TARGET with an attitude quaternion and a normalized thrust in [0, 1].
 //!
 //! The type mask says which fields to use: position and velocity may each be absent, not both.
+//!
+//! Numbers are checked here, before they reach the flight layer: non-finite values, latitudes
+//! and longitudes off the Earth and positions beyond [`bounds::MAX_TARGET_DISTANCE`] of home
+//! are refused (a STATUSTEXT: set points have no ack); the flight layer clamps velocities to
+//! MPC_XY_VEL_MAX / MPC_Z_VEL_MAX_UP / _DN and rate set points are clamped by the rate loop.
 
 // Clients still send superseded messages, commands and frames (SET_MODE, PING, the *_INT
 // frames, REQUEST_AUTOPILOT_CAPABILITIES): they must be understood.
 #![allow(deprecated)]
 
 use crate::control::V3;
-use crate::flight::Setpoint;
+use crate::flight::{bounds, Setpoint};
 use crate::params::Param;
 use crate::pilot::Pilot;
 use hil::frames::{flip_yz, paper_attitude};
@@ -31,7 +36,8 @@ fn position_setpoint(
     vel_ned: V3,
     yaw: f32,
     yaw_rate: f32,
-) -> Result<Setpoint, &'static str> {
+    home: &V3,
+) -> Result<Setpoint, String> {
     use PositionTargetTypemask as M;
     let ignores = |bits: M| mask.contains(bits);
     let position = (!ignores(
@@ -47,11 +53,14 @@ fn position_setpoint(
     ))
     .then(|| flip_yz(&vel_ned));
     if position.is_none() && velocity.is_none() {
-        return Err("set point has neither position nor velocity");
+        return Err("set point has neither position nor velocity".into());
     }
     let finite = |v: &Option<V3>| v.is_none_or(|v| v.iter().all(|x| x.is_finite()));
     if !finite(&position) || !finite(&velocity) {
-        return Err("set point is not finite");
+        return Err("set point is not finite".into());
+    }
+    if let Some(p) = &position {
+        bounds::check_target(p, home).map_err(|why| format!("set point refused: {why}"))?;
     }
     // NED yaw is the paper's −ψ.
     let yaw = (!ignores(M::POSITION_TARGET_TYPEMASK_YAW_IGNORE) && yaw.is_finite()).then(|| -f64::from(yaw));
@@ -61,7 +70,7 @@ fn position_setpoint(
 }
 
 /// SET_POSITION_TARGET_LOCAL_NED.
-pub fn local(s: &SET_POSITION_TARGET_LOCAL_NED_DATA, pilot: &Pilot) -> Result<Setpoint, &'static str> {
+pub fn local(s: &SET_POSITION_TARGET_LOCAL_NED_DATA, pilot: &Pilot) -> Result<Setpoint, String> {
     let f = |v: f32| f64::from(v);
     let (mut pos, mut vel) = (V3::new(f(s.x), f(s.y), f(s.z)), V3::new(f(s.vx), f(s.vy), f(s.vz)));
     match s.coordinate_frame {
@@ -77,9 +86,9 @@ pub fn local(s: &SET_POSITION_TARGET_LOCAL_NED_DATA, pilot: &Pilot) -> Result<Se
             }
             pos += flip_yz(&m.position);
         }
-        _ => return Err("SET_POSITION_TARGET_LOCAL_NED: unsupported frame"),
+        _ => return Err("SET_POSITION_TARGET_LOCAL_NED: unsupported frame".into()),
     }
-    position_setpoint(s.type_mask, pos, vel, s.yaw, s.yaw_rate)
+    position_setpoint(s.type_mask, pos, vel, s.yaw, s.yaw_rate, &pilot.home())
 }
 
 /// SET_POSITION_TARGET_GLOBAL_INT, relative to `home`.
@@ -87,31 +96,40 @@ pub fn global(
     s: &SET_POSITION_TARGET_GLOBAL_INT_DATA,
     home: &Home,
     plane: &LocalTangentPlane,
-) -> Result<Setpoint, &'static str> {
+    home_local: &V3,
+) -> Result<Setpoint, String> {
     let relative = match s.coordinate_frame {
         MavFrame::MAV_FRAME_GLOBAL | MavFrame::MAV_FRAME_GLOBAL_INT => false,
         MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT
         | MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
         | MavFrame::MAV_FRAME_GLOBAL_TERRAIN_ALT
         | MavFrame::MAV_FRAME_GLOBAL_TERRAIN_ALT_INT => true,
-        _ => return Err("SET_POSITION_TARGET_GLOBAL_INT: unsupported frame"),
+        _ => return Err("SET_POSITION_TARGET_GLOBAL_INT: unsupported frame".into()),
     };
     let alt = if relative { home.alt + f64::from(s.alt) } else { f64::from(s.alt) };
     let g = Geodetic { lat: f64::from(s.lat_int) * 1e-7, lon: f64::from(s.lon_int) * 1e-7, alt };
+    let ignores_position = s.type_mask.contains(
+        PositionTargetTypemask::POSITION_TARGET_TYPEMASK_X_IGNORE
+            | PositionTargetTypemask::POSITION_TARGET_TYPEMASK_Y_IGNORE
+            | PositionTargetTypemask::POSITION_TARGET_TYPEMASK_Z_IGNORE,
+    );
+    if !ignores_position {
+        bounds::check_lat_lon(g.lat, g.lon).map_err(|why| format!("set point refused: {why}"))?;
+    }
     let ned = V3::from(plane.to_ned(&g));
     let vel = V3::new(f64::from(s.vx), f64::from(s.vy), f64::from(s.vz));
-    position_setpoint(s.type_mask, ned, vel, s.yaw, s.yaw_rate)
+    position_setpoint(s.type_mask, ned, vel, s.yaw, s.yaw_rate, home_local)
 }
 
 /// SET_ATTITUDE_TARGET: an attitude and a thrust (normalized to the airframe's full thrust).
-pub fn attitude(s: &SET_ATTITUDE_TARGET_DATA, pilot: &Pilot) -> Result<Setpoint, &'static str> {
+pub fn attitude(s: &SET_ATTITUDE_TARGET_DATA, pilot: &Pilot) -> Result<Setpoint, String> {
     if s.type_mask.contains(AttitudeTargetTypemask::ATTITUDE_TARGET_TYPEMASK_ATTITUDE_IGNORE) {
-        return Err("SET_ATTITUDE_TARGET without an attitude is not supported");
+        return Err("SET_ATTITUDE_TARGET without an attitude is not supported".into());
     }
     let q = s.q.map(f64::from);
     let n = q.iter().map(|x| x * x).sum::<f64>().sqrt();
     if !(n.is_finite() && n > 0.5 && s.thrust.is_finite() && (0.0..=1.0).contains(&s.thrust)) {
-        return Err("SET_ATTITUDE_TARGET: bad quaternion or thrust");
+        return Err("SET_ATTITUDE_TARGET: bad quaternion or thrust".into());
     }
     let (euler, _) = paper_attitude(&q);
     let thrust = f64::from(s.thrust) * 4.0 * pilot.params().get(Param::MIX_THR_MAX);
@@ -207,8 +225,34 @@ mod tests {
             type_mask: PositionTargetTypemask::from_bits_retain(POSITION_YAW),
             ..Default::default()
         };
-        let Setpoint::Position { position: Some(x), .. } = global(&s, &home, &plane).unwrap() else { panic!() };
+        let Setpoint::Position { position: Some(x), .. } = global(&s, &home, &plane, &V3::zeros()).unwrap() else {
+            panic!()
+        };
         assert!((x - V3::new(10.0, 5.0, 7.0)).norm() < 0.02, "{x}");
+    }
+
+    #[test]
+    fn latitudes_off_the_earth_and_targets_far_from_home_are_refused() {
+        let home = Home::default();
+        let plane = home.plane();
+        let mut s = SET_POSITION_TARGET_GLOBAL_INT_DATA {
+            lat_int: 2_147_000_000, // 214.7°
+            lon_int: (home.lon * 1e7) as i32,
+            alt: 7.0,
+            coordinate_frame: MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+            type_mask: PositionTargetTypemask::from_bits_retain(POSITION_YAW),
+            ..Default::default()
+        };
+        let why = global(&s, &home, &plane, &V3::zeros()).unwrap_err();
+        assert!(why.contains("lat 214.7"), "{why}");
+        // 0.5° north is 55 km: on the Earth, too far from home.
+        s.lat_int = (home.lat * 1e7) as i32 + 5_000_000;
+        assert!(global(&s, &home, &plane, &V3::zeros()).unwrap_err().contains("from home"));
+        let p = pilot_at(V3::zeros(), 0.0);
+        let far = local_msg(MavFrame::MAV_FRAME_LOCAL_NED, POSITION_YAW, [1e38, 0.0, -5.0], [0.0; 3]);
+        assert!(local(&far, &p).unwrap_err().contains("from home"));
+        let deep = local_msg(MavFrame::MAV_FRAME_LOCAL_NED, POSITION_YAW, [0.0, 0.0, -1e38], [0.0; 3]);
+        assert!(local(&deep, &p).unwrap_err().contains("height"));
     }
 
     #[test]

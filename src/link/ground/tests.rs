@@ -14,10 +14,11 @@ use crate::flight::{Mode, Phase};
 use crate::params::{Param, ParamType, DEFINITIONS};
 use hil::datagram::UnknownCommand;
 use mavlink::dialects::common::{
-    AttitudeTargetTypemask, MavAutopilot, MavCmd, MavFrame, MavModeFlag, MavParamType, MavProtocolCapability, MavState,
-    PositionTargetTypemask, AUTOPILOT_VERSION_DATA, COMMAND_ACK_DATA, COMMAND_INT_DATA, COMMAND_LONG_DATA,
-    HEARTBEAT_DATA, PARAM_REQUEST_LIST_DATA, PARAM_REQUEST_READ_DATA, PARAM_SET_DATA, PARAM_VALUE_DATA,
-    SET_ATTITUDE_TARGET_DATA, SET_MODE_DATA, SET_POSITION_TARGET_GLOBAL_INT_DATA, SET_POSITION_TARGET_LOCAL_NED_DATA,
+    AttitudeTargetTypemask, MavAutopilot, MavCmd, MavFrame, MavModeFlag, MavParamType, MavProtocolCapability,
+    MavSeverity, MavState, PositionTargetTypemask, AUTOPILOT_VERSION_DATA, COMMAND_ACK_DATA, COMMAND_INT_DATA,
+    COMMAND_LONG_DATA, HEARTBEAT_DATA, PARAM_REQUEST_LIST_DATA, PARAM_REQUEST_READ_DATA, PARAM_SET_DATA,
+    PARAM_VALUE_DATA, SET_ATTITUDE_TARGET_DATA, SET_MODE_DATA, SET_POSITION_TARGET_GLOBAL_INT_DATA,
+    SET_POSITION_TARGET_LOCAL_NED_DATA,
 };
 use mavlink::{Message, MessageData};
 use std::net::SocketAddr;
@@ -248,7 +249,14 @@ impl Rig {
     }
 
     fn send_from(&mut self, from: Route, msg: MavMessage) -> Outbox {
+        self.next_request();
         self.gs.handle(&mut self.pilot, Incoming::message(from, header(), msg))
+    }
+
+    /// Requests come a quarter second apart on the client's clock, within the rate of
+    /// refusal texts ([`super::refusals::TEXTS_PER_SECOND`]).
+    fn next_request(&mut self) {
+        self.gs.clock += std::time::Duration::from_millis(250);
     }
 
     fn long(&mut self, command: MavCmd, p: [f32; 7]) -> Outbox {
@@ -268,6 +276,7 @@ impl Rig {
             item: None,
         };
         let incoming = Incoming { route: route(), header: header(), payload: Payload::UnknownCommand(u) };
+        self.next_request();
         self.gs.handle(&mut self.pilot, incoming)
     }
 
@@ -344,13 +353,16 @@ fn ack(out: &Outbox, command: MavCmd) -> MavResult {
     a.result
 }
 
-/// The STATUSTEXTs (each checked to be broadcast), as text.
+/// The STATUSTEXTs (events broadcast, refusals to the client that asked), as text.
 fn texts(out: &Outbox) -> Vec<String> {
     let mut texts = Vec::new();
     for (dest, m) in messages(out) {
         if let MavMessage::STATUSTEXT(s) = m {
-            assert_eq!(dest, Dest::All, "STATUSTEXT is broadcast");
-            texts.push(s.text.to_str().expect("UTF-8").to_string());
+            let text = s.text.to_str().expect("UTF-8").to_string();
+            if s.severity == MavSeverity::MAV_SEVERITY_WARNING && dest != Dest::All {
+                assert_eq!(dest, Dest::Reply(route()), "a refusal goes to the client that asked: {text}");
+            }
+            texts.push(text);
         }
     }
     texts
@@ -1293,21 +1305,36 @@ fn preflight_storage_read_applies_the_loaded_values_then_acknowledges() {
 }
 
 #[test]
-fn preflight_storage_read_while_armed_keeps_the_loop_rate_and_says_so() {
+fn preflight_storage_while_armed_is_temporarily_rejected_and_touches_no_file() {
     for personality in BOTH {
         let mut rig = Rig::armed(personality);
+        for p1 in [0.0, 1.0] {
+            let out = rig.long(STORAGE, p12(p1, 0.0));
+            assert_eq!(ack(&out, STORAGE), MavResult::MAV_RESULT_TEMPORARILY_REJECTED, "param1 {p1}");
+            assert!(refusal(&out).contains("armed"));
+            assert!(out.effects.is_empty());
+        }
+    }
+}
+
+#[test]
+fn a_parameter_load_while_armed_keeps_the_loop_rate_and_says_so() {
+    for personality in BOTH {
+        // The load was asked for on the ground; the vehicle armed before the file was read.
+        let mut rig = Rig::on_ground(personality);
         let out = rig.long(STORAGE, p12(0.0, 0.0));
         let Some(Effect::LoadParams { ack: pending, .. }) = out.effects.first().cloned() else {
             panic!("expected LoadParams: {:?}", out.effects)
         };
+        let mut armed = Rig::armed(personality);
         let mut loaded = ParamStore::default();
         loaded.set(Param::RATE_LOOP_HZ, 2000.0).unwrap();
         loaded.set(Param::AC_K1_P, 30.0).unwrap();
-        let done = rig.gs.params_loaded(&mut rig.pilot, Ok(loaded), pending);
+        let done = armed.gs.params_loaded(&mut armed.pilot, Ok(loaded), pending);
         assert_eq!(ack(&done, STORAGE), MavResult::MAV_RESULT_ACCEPTED);
         assert!(refusal(&done).contains("1 refused"));
-        assert_eq!(rig.value(Param::RATE_LOOP_HZ), 1000.0);
-        assert_eq!(rig.value(Param::AC_K1_P), 30.0);
+        assert_eq!(armed.value(Param::RATE_LOOP_HZ), 1000.0);
+        assert_eq!(armed.value(Param::AC_K1_P), 30.0);
     }
 }
 
@@ -1315,12 +1342,16 @@ fn preflight_storage_read_while_armed_keeps_the_loop_rate_and_says_so() {
 fn preflight_storage_other_than_read_or_write_is_unsupported() {
     for personality in BOTH {
         let mut rig = Rig::on_ground(personality);
-        for p1 in [5.0, 2.0, 3.0, f32::NAN] {
+        for p1 in [5.0, 2.0, 3.0] {
             let out = rig.long(STORAGE, p12(p1, 0.0));
             assert_eq!(ack(&out, STORAGE), MavResult::MAV_RESULT_UNSUPPORTED, "param1 {p1}");
             assert!(refusal(&out).contains("param1"));
             assert!(out.effects.is_empty());
         }
+        // NaN is "no action": accepted, nothing touched.
+        let out = rig.long(STORAGE, p12(f32::NAN, 0.0));
+        assert_eq!(ack(&out, STORAGE), MavResult::MAV_RESULT_ACCEPTED);
+        assert!(out.effects.is_empty() && texts(&out).is_empty());
     }
 }
 
@@ -1721,3 +1752,5 @@ fn telemetry_at_time_zero_broadcasts_every_default_stream_that_has_something_to_
         assert!(hb[0].base_mode.contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED));
     }
 }
+
+mod limits;

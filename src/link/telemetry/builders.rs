@@ -108,7 +108,11 @@ pub fn heartbeat(pilot: &Pilot, personality: Personality) -> MavMessage {
         mavtype: MavType::MAV_TYPE_QUADROTOR,
         autopilot: personality.autopilot(),
         base_mode: base,
-        system_status: if armed { MavState::MAV_STATE_ACTIVE } else { MavState::MAV_STATE_STANDBY },
+        system_status: match (armed, pilot.failsafe()) {
+            (true, Some(_)) => MavState::MAV_STATE_CRITICAL,
+            (true, None) => MavState::MAV_STATE_ACTIVE,
+            (false, _) => MavState::MAV_STATE_STANDBY,
+        },
         mavlink_version: MAVLINK_VERSION,
     })
 }

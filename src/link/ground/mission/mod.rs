@@ -129,7 +129,7 @@ fn ack(out: &mut Outbox, to: Sender, kind: MavMissionType, result: MavMissionRes
 }
 
 /// A refusal: the MISSION_ACK with its result, and a STATUSTEXT saying why.
-fn refuse(out: &mut Outbox, to: Sender, kind: MavMissionType, result: MavMissionResult, why: &str) {
+pub fn refuse(out: &mut Outbox, to: Sender, kind: MavMissionType, result: MavMissionResult, why: &str) {
     ack(out, to, kind, result, 0);
     super::refuse(out, &format!("Mission: {why}"));
 }
