@@ -24,6 +24,15 @@ pub const MAX_LATITUDE: f64 = 90.0;
 /// Largest longitude, degrees.
 pub const MAX_LONGITUDE: f64 = 180.0;
 
+/// `x` for a STATUSTEXT (50 bytes): plain up to a million, in exponent notation beyond.
+fn short(x: f64) -> String {
+    if x.abs() < 1e6 {
+        format!("{}", (x * 10.0).round() / 10.0)
+    } else {
+        format!("{x:.1e}")
+    }
+}
+
 /// Ok when `target` (paper frame, m) is within the bounds around `home`; the reason otherwise.
 pub fn check_target(target: &V3, home: &V3) -> Result<(), String> {
     if !target.iter().all(|x| x.is_finite()) {
@@ -32,10 +41,10 @@ pub fn check_target(target: &V3, home: &V3) -> Result<(), String> {
     let offset = target - home;
     let distance = offset.xy().norm();
     if distance > MAX_TARGET_DISTANCE {
-        return Err(format!("target {distance:.0} m from home (limit {MAX_TARGET_DISTANCE:.0} m)"));
+        return Err(format!("target {} m from home (limit {MAX_TARGET_DISTANCE:.0} m)", short(distance)));
     }
     if offset.z > MAX_TARGET_HEIGHT || offset.z < -MAX_TARGET_DEPTH {
-        return Err(format!("target height {:.0} m out of range", offset.z));
+        return Err(format!("target height {} m out of range", short(offset.z)));
     }
     Ok(())
 }
@@ -45,7 +54,7 @@ pub fn check_lat_lon(lat: f64, lon: f64) -> Result<(), String> {
     if lat.is_finite() && lon.is_finite() && lat.abs() <= MAX_LATITUDE && lon.abs() <= MAX_LONGITUDE {
         Ok(())
     } else {
-        Err(format!("lat {lat} / lon {lon} out of range"))
+        Err(format!("lat {} / lon {} out of range", short(lat), short(lon)))
     }
 }
 
@@ -54,7 +63,7 @@ pub fn check_speed(speed: f64) -> Result<(), String> {
     if speed.is_finite() && speed > 0.0 && speed <= MAX_CRUISE_SPEED {
         Ok(())
     } else {
-        Err(format!("speed {speed} m/s out of range (0, {MAX_CRUISE_SPEED}]"))
+        Err(format!("speed {} m/s out of range (0, {MAX_CRUISE_SPEED}]", short(speed)))
     }
 }
 

@@ -60,7 +60,7 @@ fn position_setpoint(
         return Err("set point is not finite".into());
     }
     if let Some(p) = &position {
-        bounds::check_target(p, home).map_err(|why| format!("set point refused: {why}"))?;
+        bounds::check_target(p, home).map_err(|why| format!("Set point: {why}"))?;
     }
     // NED yaw is the paper's −ψ.
     let yaw = (!ignores(M::POSITION_TARGET_TYPEMASK_YAW_IGNORE) && yaw.is_finite()).then(|| -f64::from(yaw));
@@ -114,7 +114,7 @@ pub fn global(
             | PositionTargetTypemask::POSITION_TARGET_TYPEMASK_Z_IGNORE,
     );
     if !ignores_position {
-        bounds::check_lat_lon(g.lat, g.lon).map_err(|why| format!("set point refused: {why}"))?;
+        bounds::check_lat_lon(g.lat, g.lon).map_err(|why| format!("Set point: {why}"))?;
     }
     let ned = V3::from(plane.to_ned(&g));
     let vel = V3::new(f64::from(s.vx), f64::from(s.vy), f64::from(s.vz));
