@@ -4,6 +4,9 @@
 //! lockstep steps never panic, and never leave the vehicle flying toward a non-finite or
 //! out-of-bounds target, or the controllers with a non-finite output or motor command.
 
+// Clients still send SET_MODE, superseded in 2015: it must be fuzzed too.
+#![allow(deprecated)]
+
 use autopilot::control::{Measurement, V3};
 use autopilot::flight::bounds::{self, VelocityLimits};
 use autopilot::flight::{Phase, Setpoint};
