@@ -114,6 +114,11 @@ fn message() -> impl Strategy<Value = MavMessage> {
             base_mode: MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
         })
     });
+    prop_oneof![3 => command, 2 => command_int, 2 => param, 2 => mode, 6 => setpoint(), 4 => random]
+}
+
+/// Offboard set points with random fields.
+fn setpoint() -> impl Strategy<Value = MavMessage> {
     // Position, velocity, position + velocity, yaw rate, and any mask.
     let mask = prop_oneof![Just(0x9F8u16), Just(0xDC7), Just(0xDC0), Just(0x5F8), Just(0x5C7), any::<u16>()];
     let local = (prop::array::uniform8(float()), mask.clone(), 0u8..22).prop_map(|(f, mask, frame)| {
@@ -152,20 +157,20 @@ fn message() -> impl Strategy<Value = MavMessage> {
             })
         },
     );
-    prop_oneof![3 => command, 2 => command_int, 2 => param, 2 => mode, 4 => local, 2 => global, 4 => random]
+    prop_oneof![2 => local, 1 => global]
 }
 
 /// Something a client does: send a message (from one of a few systems), or let time pass.
 #[derive(Clone, Debug)]
 enum Step {
-    Send { system: u8, message: MavMessage },
+    Send { system: u8, message: Box<MavMessage> },
     Fly { steps: u16 },
 }
 
 fn step() -> impl Strategy<Value = Step> {
     prop_oneof![
         6 => (prop::sample::select(vec![255u8, 245, 123, 1]), message())
-            .prop_map(|(system, message)| Step::Send { system, message }),
+            .prop_map(|(system, message)| Step::Send { system, message: Box::new(message) }),
         1 => (1u16..400).prop_map(|steps| Step::Fly { steps }),
     ]
 }
@@ -197,32 +202,36 @@ fn phase_is_sane(phase: &Phase, home: &V3, limits: &VelocityLimits) -> Result<()
             if let Some(h) = hold {
                 target(h)?;
             }
-            match setpoint {
-                Some(Setpoint::Position { position, velocity, .. }) => {
-                    if let Some(p) = position {
-                        target(p)?;
-                    }
-                    if let Some(v) = velocity {
-                        let ok = finite(v)
-                            && v.xy().norm() <= limits.horizontal + 1e-9
-                            && v.z <= limits.up + 1e-9
-                            && v.z >= -limits.down - 1e-9;
-                        if !ok {
-                            return Err(format!("velocity {v}"));
-                        }
-                    }
-                }
-                Some(Setpoint::Attitude { euler, thrust }) => {
-                    if !(finite(euler) && thrust.is_finite()) {
-                        return Err(format!("attitude {euler} {thrust}"));
-                    }
-                }
-                None => {}
+            if let Some(sp) = setpoint {
+                setpoint_is_sane(sp, home, limits)?;
             }
         }
         Phase::Disarmed | Phase::Idle | Phase::Follow { .. } | Phase::Mission { .. } => {}
     }
     Ok(())
+}
+
+fn setpoint_is_sane(sp: &Setpoint, home: &V3, limits: &VelocityLimits) -> Result<(), String> {
+    let (position, velocity) = match sp {
+        Setpoint::Position { position, velocity, .. } => (*position, *velocity),
+        Setpoint::Attitude { euler, thrust } => {
+            let ok = finite(euler) && thrust.is_finite();
+            return if ok { Ok(()) } else { Err(format!("attitude {euler} {thrust}")) };
+        }
+    };
+    if let Some(p) = position {
+        bounds::check_target(&p, home).map_err(|e| format!("{e}: {sp:?}"))?;
+    }
+    let v = velocity.unwrap_or_default();
+    let ok = finite(&v)
+        && v.xy().norm() <= limits.horizontal + 1e-9
+        && v.z <= limits.up + 1e-9
+        && v.z >= -limits.down - 1e-9;
+    if ok {
+        Ok(())
+    } else {
+        Err(format!("velocity {v}"))
+    }
 }
 
 fn hover() -> Measurement {
@@ -253,7 +262,7 @@ proptest! {
                 Step::Send { system, message } => {
                     let header = MavHeader { system_id: u32::from(*system), component_id: 190, sequence: k as u8 };
                     gs.clock += std::time::Duration::from_millis(10);
-                    let out = gs.handle(&mut pilot, Incoming::message(route, header, message.clone()));
+                    let out = gs.handle(&mut pilot, Incoming::message(route, header, (**message).clone()));
                     // Effects are file work the shell would do: none is performed here.
                     prop_assert!(out.frames.len() < 10_000);
                 }
