@@ -66,11 +66,15 @@ fn datagram(rng: &mut Rng, ids: &[u32], i: usize) -> Vec<u8> {
             let len = 1 + rng.next() as usize % 255;
             let payload = rng.bytes(len);
             if let Ok(mut m) = MavMessage::parse(MavlinkVersion::V2, id, &payload) {
-                if rng.next() % 4 != 0 {
+                if !rng.next().is_multiple_of(4) {
                     // Most of them addressed to this vehicle (system 1, component 1 or all).
-                    let component = if rng.next() % 2 == 0 { 1 } else { 0 };
-                    m.target_system_id_mut().map(|s| *s = 1);
-                    m.target_component_id_mut().map(|c| *c = component);
+                    let component = u8::from(rng.next().is_multiple_of(2));
+                    if let Some(s) = m.target_system_id_mut() {
+                        *s = 1;
+                    }
+                    if let Some(c) = m.target_component_id_mut() {
+                        *c = component;
+                    }
                 }
                 break encode(stranger, &m);
             }
@@ -114,7 +118,7 @@ fn dangerous(rng: &mut Rng) -> MavMessage {
     match rng.next() % 3 {
         0 => MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
             param1: p[0],
-            param2: if rng.next() % 3 == 0 { 21196.0 } else { p[1] },
+            param2: if rng.next().is_multiple_of(3) { 21196.0 } else { p[1] },
             param3: p[2],
             param4: p[3],
             param5: p[4],
