@@ -153,18 +153,26 @@ impl Span {
     }
 }
 
-/// The speed factor (simulated over wall time) measured over the last [`SPEED_WINDOW`]:
-/// client timeouts scale with it.
+/// The speed factor (simulated over wall time): client timeouts scale with it. It is
+/// measured over short windows ([`SPEED_WINDOW`], the first one shorter still, so that the
+/// factor is known before a client's first timeout could run out at full speed) and the
+/// largest of the last [`SPEED_HOLD`] windows is used: a short dip in speed (the OS, a busy
+/// client) must not make a healthy stream look lost when the speed comes back.
 #[derive(Default)]
 struct SpeedGauge {
     mark: Option<(Instant, u64)>,
+    recent: std::collections::VecDeque<f64>,
 }
 
 /// How often the speed factor is measured.
-const SPEED_WINDOW: Duration = Duration::from_secs(1);
+const SPEED_WINDOW: Duration = Duration::from_millis(250);
+/// The first measurement, right after the start.
+const FIRST_SPEED_WINDOW: Duration = Duration::from_millis(50);
+/// Windows the peak is held over (2 s).
+const SPEED_HOLD: usize = 8;
 
 impl SpeedGauge {
-    /// A new measurement at wall time `now` once a window has passed (and simulated time
+    /// The factor to use, at wall time `now`, once a window has passed (and simulated time
     /// moved forward).
     fn sample(&mut self, now: Instant, sim_usec: u64) -> Option<f64> {
         let Some((t0, s0)) = self.mark else {
@@ -172,11 +180,19 @@ impl SpeedGauge {
             return None;
         };
         let wall = now.duration_since(t0);
-        if wall < SPEED_WINDOW {
+        let window = if self.recent.is_empty() { FIRST_SPEED_WINDOW } else { SPEED_WINDOW };
+        if wall < window {
             return None;
         }
         self.mark = Some((now, sim_usec));
-        (sim_usec > s0).then(|| (sim_usec - s0) as f64 * 1e-6 / wall.as_secs_f64())
+        if sim_usec <= s0 {
+            return None;
+        }
+        if self.recent.len() == SPEED_HOLD {
+            self.recent.pop_front();
+        }
+        self.recent.push_back((sim_usec - s0) as f64 * 1e-6 / wall.as_secs_f64());
+        self.recent.iter().copied().reduce(f64::max)
     }
 }
 
