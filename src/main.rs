@@ -57,6 +57,11 @@ struct VehicleArgs {
     /// atomically on every accepted upload [default: the directory of --params-save].
     #[arg(long, value_name = "DIR")]
     plans_dir: Option<PathBuf>,
+    /// MAVLink 2 signing key file (`key <64 hex digits>`; written, mode 0600, on SETUP_SIGNING):
+    /// while it holds a key every link requires frames signed with it. No file: signing off
+    /// [default: signing-N.key (N = instance) in the directory of --params-save].
+    #[arg(long, value_name = "FILE")]
+    signing_key: Option<PathBuf>,
 }
 
 /// `autopilot sim`'s own options.
@@ -191,6 +196,7 @@ fn run_options(v: &VehicleArgs, plant: std::net::SocketAddr) -> anyhow::Result<r
         plan.steps.insert(0, (0.0, Action::Takeoff { altitude: alt }));
         plan.steps.insert(0, (0.0, Action::Arm));
     }
+    let params_dir = v.params_save.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
     Ok(runtime::RunOptions {
         plant,
         instance: v.instance,
@@ -202,13 +208,11 @@ fn run_options(v: &VehicleArgs, plant: std::net::SocketAddr) -> anyhow::Result<r
         personality: Personality::parse(&v.personality)
             .ok_or_else(|| anyhow::anyhow!("--personality {}: use px4 or ardupilot", v.personality))?,
         params_file: v.params_save.clone(),
-        plans_dir: v.plans_dir.clone().unwrap_or_else(|| {
-            v.params_save
-                .parent()
-                .filter(|d| !d.as_os_str().is_empty())
-                .unwrap_or(std::path::Path::new("."))
-                .to_path_buf()
-        }),
+        plans_dir: v.plans_dir.clone().unwrap_or_else(|| params_dir.to_path_buf()),
+        signing_key_file: v
+            .signing_key
+            .clone()
+            .unwrap_or_else(|| params_dir.join(format!("signing-{}.key", v.instance))),
         lockstep_cpu: None,
     })
 }

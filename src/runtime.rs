@@ -12,7 +12,7 @@ use crate::estimator::StateEstimator;
 use crate::flight::plan::Plan;
 use crate::link::ground::mission::{self, PlanFiles};
 use crate::link::ground::outbox::status_text;
-use crate::link::ground::{Effect, GroundStation, Outbox};
+use crate::link::ground::{signing, Effect, GroundStation, Outbox};
 use crate::link::io::{Inbound, Io, IoConfig};
 use crate::link::personality::Personality;
 use crate::link::sim::{SimEvent, SimLink};
@@ -57,6 +57,9 @@ pub struct RunOptions {
     pub params_file: PathBuf,
     /// Where the mission, fence and rally plans persist (read at start, written on upload).
     pub plans_dir: PathBuf,
+    /// The MAVLink 2 signing key file (read at start, no file = signing off; written on
+    /// SETUP_SIGNING).
+    pub signing_key_file: PathBuf,
     /// The CPU to pin the lockstep thread to (the plant runs on another): then waits for the
     /// plant always spin. `None`: the OS places it, and spinning is decided as
     /// [`SpinMode::Auto`] does.
@@ -112,6 +115,7 @@ impl Pending {
                     Effect::SaveParams { ack, .. } => ground.params_saved(Err(STOPPED.into()), ack),
                     Effect::LoadParams { ack, .. } => ground.params_loaded(pilot, Err(STOPPED.into()), ack),
                     Effect::SavePlan { .. } => ground.plan_saved(Err(STOPPED.into())),
+                    Effect::SetupSigning { route, .. } => signing::key_stored(Err(STOPPED.into()), route),
                 };
                 self.outbox.frames.extend(refused.frames);
             }
@@ -231,6 +235,7 @@ impl Vehicle {
                 Inbound::ParamsSaved { result, ack } => self.ground.params_saved(result, ack),
                 Inbound::ParamsLoaded { result, ack } => self.ground.params_loaded(&mut self.pilot, result, ack),
                 Inbound::PlanSaved { result } => self.ground.plan_saved(result),
+                Inbound::SigningSet { result, route } => signing::key_stored(result, route),
             };
             self.pending.add(out, true);
         }
@@ -259,7 +264,12 @@ pub fn run(opts: RunOptions, stop: Arc<AtomicBool>, mut plant_gone: impl FnMut()
     let spin = if opts.lockstep_cpu.is_some() { SpinMode::Always } else { SpinMode::Auto };
     let mut sim =
         SimLink::connect(opts.plant, spin).map_err(|e| anyhow::anyhow!("the simulator link to {}: {e}", opts.plant))?;
-    let io = Io::start(IoConfig { instance: opts.instance, system_id: 1, waker: Arc::new(sim.waker()?) })?;
+    let io = Io::start(IoConfig {
+        instance: opts.instance,
+        system_id: 1,
+        waker: Arc::new(sim.waker()?),
+        signing_key_file: opts.signing_key_file.clone(),
+    })?;
     // After the I/O thread has started, so that only this thread is pinned.
     if let Some(cpu) = opts.lockstep_cpu {
         hil::transport::pin_to_cpu(cpu)

@@ -64,6 +64,9 @@ pub struct RawFrame<'a> {
     pub header: MavHeader,
     pub message_id: u32,
     pub payload: &'a [u8],
+    /// The whole frame as received, from the start byte to the end of the signature (if the
+    /// MAVLink 2 `IFLAG_SIGNED` flag says there is one): what a signature check reads.
+    pub frame: &'a [u8],
 }
 
 /// Where a candidate frame starting at a start byte ends, and its fields, if it is complete
@@ -97,7 +100,13 @@ fn candidate(bytes: &[u8]) -> Option<(usize, RawFrame<'_>)> {
             let header = MavHeader { system_id, component_id, sequence: frame[4] };
             Some((
                 frame_len,
-                RawFrame { version: MavlinkVersion::V2, header, message_id, payload: &frame[payload_at..crc_at] },
+                RawFrame {
+                    version: MavlinkVersion::V2,
+                    header,
+                    message_id,
+                    payload: &frame[payload_at..crc_at],
+                    frame,
+                },
             ))
         }
         MAV_STX => {
@@ -113,7 +122,13 @@ fn candidate(bytes: &[u8]) -> Option<(usize, RawFrame<'_>)> {
             let header = MavHeader { system_id: u32::from(frame[3]), component_id: frame[4], sequence: frame[2] };
             Some((
                 frame.len(),
-                RawFrame { version: MavlinkVersion::V1, header, message_id, payload: &frame[payload_at..crc_at] },
+                RawFrame {
+                    version: MavlinkVersion::V1,
+                    header,
+                    message_id,
+                    payload: &frame[payload_at..crc_at],
+                    frame,
+                },
             ))
         }
         _ => None,

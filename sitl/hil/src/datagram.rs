@@ -22,7 +22,7 @@ use mavlink::dialects::common::{
     MISSION_ITEM_INT_DATA,
 };
 use mavlink::error::MessageReadError;
-use mavlink::{MavHeader, MavlinkReader, Message, MessageData};
+use mavlink::{MAVLinkMessageRaw, MavHeader, MavlinkReader, Message, MessageData};
 use std::io::{self, Read};
 
 /// A command the dialect does not know: it still deserves a `COMMAND_ACK(UNSUPPORTED)`.
@@ -172,6 +172,13 @@ impl Default for StreamParser {
 impl StreamParser {
     /// Feeds `bytes` and calls `on_frame` for every frame completed by them.
     pub fn push(&mut self, bytes: &[u8], mut on_frame: impl FnMut(Decoded)) {
+        self.push_raw(bytes, |raw| on_frame(raw.as_ref().map_or(Decoded::Rejected, decode)));
+    }
+
+    /// Feeds `bytes` and calls `on_frame` for every CRC-valid frame completed by them, not yet
+    /// decoded (a caller checks its signature first), or with `None` for a frame the reader
+    /// rejected.
+    pub fn push_raw(&mut self, bytes: &[u8], mut on_frame: impl FnMut(Option<RawFrame<'_>>)) {
         self.reader.get_mut().bytes.extend_from_slice(bytes);
         loop {
             match self.reader.read_any_raw_message::<MavMessage>() {
@@ -181,15 +188,19 @@ impl StreamParser {
                         component_id: raw.component_id(),
                         sequence: raw.sequence(),
                     };
-                    let frame = RawFrame {
+                    let frame = match &raw {
+                        MAVLinkMessageRaw::V1(v1) => v1.raw_bytes(),
+                        MAVLinkMessageRaw::V2(v2) => v2.raw_bytes(),
+                    };
+                    on_frame(Some(RawFrame {
                         version: raw.version(),
                         header,
                         message_id: raw.message_id(),
                         payload: raw.payload(),
-                    };
-                    on_frame(decode(&frame));
+                        frame,
+                    }));
                 }
-                Err(MessageReadError::Parse(_)) => on_frame(Decoded::Rejected),
+                Err(MessageReadError::Parse(_)) => on_frame(None),
                 Err(MessageReadError::Io(_)) => return,
             }
         }

@@ -6,6 +6,7 @@
 //! * [`modes`]: DO_SET_MODE and SET_MODE, decoded by the personality;
 //! * [`setpoints`]: the offboard set-point messages;
 //! * [`services`]: TIMESYNC, MAVLink FTP (refused: no files) and the log protocol (no logs);
+//! * [`signing`]: MAVLink 2 signing (the key, the check of every frame, SETUP_SIGNING);
 //! * telemetry builders live in [`crate::link::telemetry`].
 //!
 //! Rules every handler keeps, because clients wait seconds for their timeouts otherwise:
@@ -28,6 +29,7 @@ pub mod outbox;
 pub mod params;
 pub mod services;
 pub mod setpoints;
+pub mod signing;
 pub mod sticks;
 
 #[cfg(test)]

@@ -1,5 +1,6 @@
 //! What goes in and out of the ground-station core.
 
+use super::signing::SecretKey;
 use crate::params::ParamStore;
 use hil::datagram::UnknownCommand;
 use mavlink::dialects::common::{MavCmd, MavMessage, MavResult, MavSeverity, STATUSTEXT_DATA};
@@ -99,6 +100,10 @@ pub enum Effect {
     /// Write a plan file atomically (the upload was acknowledged already; a failure is
     /// reported with a STATUSTEXT, [`crate::link::ground::GroundStation::plan_saved`]).
     SavePlan { path: PathBuf, text: String },
+    /// Store the MAVLink 2 signing key (remove the key file for `None`: signing off)
+    /// atomically, then sign and check with it; the result goes back to
+    /// [`crate::link::ground::signing::key_stored`].
+    SetupSigning { key: Option<SecretKey>, timestamp: u64, route: Route },
 }
 
 /// Everything one call of the core produced.

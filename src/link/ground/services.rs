@@ -6,7 +6,8 @@
 //! * [`ftp`]: MAVLink FTP; this vehicle has no file system, so every request is refused with
 //!   the protocol's NAK (clients then fall back, e.g. to PARAM_REQUEST_LIST);
 //! * [`logs`]: the log protocol; there are no logs, so the list is empty and every log has
-//!   no data.
+//!   no data;
+//! * SETUP_SIGNING goes to [`super::signing`].
 //!
 //! Anything else (a GCS's own SYSTEM_TIME, its HEARTBEAT, LOG_REQUEST_END, LOG_ERASE) needs
 //! no answer and is ignored.
@@ -35,6 +36,9 @@ pub fn handle(gs: &mut GroundStation, pilot: &mut Pilot, from: Sender, message: 
         MavMessage::LOG_REQUEST_LIST(l) if gs.for_us(l.target_system, l.target_component) => logs::list(from, out),
         MavMessage::LOG_REQUEST_DATA(d) if gs.for_us(d.target_system, d.target_component) => {
             logs::data(from, d, out);
+        }
+        MavMessage::SETUP_SIGNING(s) if gs.for_us(s.target_system, s.target_component) => {
+            super::signing::setup(from, s, out);
         }
         _ => {}
     }

@@ -9,19 +9,30 @@
 //!
 //! Queues are bounded and never block the lockstep thread: a frame that finds its queue full
 //! is dropped and counted ([`IoCounters`]), as UDP itself would drop it.
+//!
+//! MAVLink 2 signing ([`crate::link::ground::signing`]) happens here, on every link alike: each
+//! CRC-valid frame passes the [`Gate`] before it is decoded (a refused frame is dropped,
+//! counted and logged at most once a second; its sender does not enter the peer table), and
+//! every outgoing frame is signed while a key is set. The key is read from its file at start
+//! (`--signing-key`, no file = signing off) and replaced on SETUP_SIGNING
+//! ([`Effect::SetupSigning`]), once the new file is written.
 
 pub mod storage;
 pub mod tcp;
 pub mod udp;
 
+use super::ground::signing::{self, Refused, SecretKey, Signing};
 use super::ground::{Dest, Effect, Frame, Incoming, LinkId, Outgoing, Payload, PendingAck, Route};
 use crate::params::ParamStore;
-use hil::datagram::{encode_into, encode_unknown_command_ack, parse_datagram};
+use hil::codec::{for_each_raw_frame, RawFrame};
+use hil::datagram::{decode, encode_into, encode_unknown_command_ack, Decoded};
 use mavlink::MavHeader;
 use std::collections::HashMap;
 use std::net::SocketAddr;
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex, PoisonError};
+use std::time::{Duration, Instant};
 use tokio::sync::mpsc;
 
 /// The ArduPilot SITL convention: instance N serves TCP on 5760 + 10·N.
@@ -32,6 +43,8 @@ pub const INBOX_CAPACITY: usize = 4096;
 pub const OUTBOX_CAPACITY: usize = 1024;
 /// Largest UDP datagram read.
 const RX_BUFFER: usize = 65_536;
+/// Refused frames and refused peers are logged at most this often (each line says the totals).
+const REFUSAL_LOG_EVERY: Duration = Duration::from_secs(1);
 
 /// The TCP port of `instance`, or `None` past the last port.
 pub fn tcp_port(instance: u16) -> Option<u16> {
@@ -42,9 +55,22 @@ pub fn tcp_port(instance: u16) -> Option<u16> {
 #[derive(Debug)]
 pub enum Inbound {
     Frame(Incoming),
-    ParamsSaved { result: Result<(), String>, ack: PendingAck },
-    ParamsLoaded { result: Result<ParamStore, String>, ack: PendingAck },
-    PlanSaved { result: Result<(), String> },
+    ParamsSaved {
+        result: Result<(), String>,
+        ack: PendingAck,
+    },
+    ParamsLoaded {
+        result: Result<ParamStore, String>,
+        ack: PendingAck,
+    },
+    PlanSaved {
+        result: Result<(), String>,
+    },
+    /// The end of an [`Effect::SetupSigning`]: `Ok(on)` once the key is stored and in use.
+    SigningSet {
+        result: Result<bool, String>,
+        route: Route,
+    },
 }
 
 /// What the lockstep thread hands to the shell.
@@ -85,6 +111,51 @@ pub struct IoConfig {
     pub system_id: u8,
     /// Wakes the lockstep thread when frames are waiting.
     pub waker: Arc<hil::transport::Waker>,
+    /// The MAVLink 2 signing key file: read at start (missing: signing off), written on
+    /// SETUP_SIGNING.
+    pub signing_key_file: PathBuf,
+}
+
+/// The signing check of every link, with its rate-limited log of refusals. One for all links
+/// (one stream table: a frame accepted on one link cannot be replayed on another).
+#[derive(Debug, Default)]
+pub struct Gate {
+    pub signing: Signing,
+    last_log: Option<Instant>,
+}
+
+/// The signing time now: the wall clock (10 µs units since 2015).
+fn signing_now() -> u64 {
+    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, signing::timestamp_of_unix)
+}
+
+impl Gate {
+    /// Whether `raw` from `from` may go on to be decoded; a refusal is counted and logged.
+    pub fn admit(&mut self, raw: &RawFrame<'_>, from: SocketAddr) -> bool {
+        let Err(why) = self.signing.check(raw, signing_now()) else { return true };
+        if self.last_log.is_none_or(|t| t.elapsed() >= REFUSAL_LOG_EVERY) {
+            self.last_log = Some(Instant::now());
+            tracing::warn!(
+                "autopilot: signing: refused message {} from {from} ({why}); refused so far: {}",
+                raw.message_id,
+                self.signing.refused
+            );
+        }
+        false
+    }
+
+    /// Signs one encoded frame (nothing while signing is off).
+    fn sign(&mut self, frame: &mut Vec<u8>, now: u64) {
+        self.signing.sign(frame, now);
+    }
+}
+
+/// The gate shared by the links (all on the I/O thread; the lock is never contended).
+pub type SharedGate = Arc<Mutex<Gate>>;
+
+/// Locks the gate; a panic elsewhere while it was held leaves it usable.
+pub fn lock(gate: &SharedGate) -> std::sync::MutexGuard<'_, Gate> {
+    gate.lock().unwrap_or_else(PoisonError::into_inner)
 }
 
 /// The running shell, as the lockstep thread sees it.
@@ -100,6 +171,14 @@ pub struct Io {
 impl Io {
     /// Binds every link (so that a port in use is an error here) and starts the shell thread.
     pub fn start(cfg: IoConfig) -> std::io::Result<Self> {
+        let key = storage::load_signing_key(&cfg.signing_key_file).map_err(|e| {
+            std::io::Error::new(std::io::ErrorKind::InvalidData, format!("signing key {e} (fix or delete the file)"))
+        })?;
+        if key.is_some() {
+            tracing::info!("autopilot: MAVLink 2 signing on (key file {})", cfg.signing_key_file.display());
+        }
+        let (key, timestamp) = key.map_or((None, 0), |(k, t)| (Some(k), t));
+        let gate = Arc::new(Mutex::new(Gate { signing: Signing::new(key, timestamp), last_log: None }));
         let mut udp = Vec::new();
         let mut endpoints = Vec::new();
         let in_use = |what: String| move |e: std::io::Error| std::io::Error::new(e.kind(), format!("{what}: {e}"));
@@ -132,6 +211,9 @@ impl Io {
             peers: Vec::new(),
             conns: HashMap::new(),
             tx: Vec::with_capacity(300),
+            gate,
+            signing_key_file: cfg.signing_key_file,
+            last_peer_log: None,
         };
         let thread =
             std::thread::Builder::new().name("gcs-io".into()).spawn(move || shell.run(udp, listener, outbox_rx))?;
@@ -225,6 +307,9 @@ struct Shell {
     /// Open TCP connections by remote address: the queue of their writer task.
     conns: HashMap<SocketAddr, mpsc::Sender<Arc<[u8]>>>,
     tx: Vec<u8>,
+    gate: SharedGate,
+    signing_key_file: PathBuf,
+    last_peer_log: Option<Instant>,
 }
 
 impl Shell {
@@ -267,7 +352,15 @@ impl Shell {
                     },
                 }
             }
+            self.report();
         });
+    }
+
+    /// The refusals of the whole run, in one line at the end.
+    fn report(&self) {
+        let refused: Refused = lock(&self.gate).signing.refused;
+        let peers: u64 = self.peers.iter().map(|p| p.refused).sum();
+        tracing::info!("autopilot: GCS links stopped; signing refused: {refused}; new peers refused: {peers}");
     }
 
     /// Hands a frame to the lockstep thread.
@@ -285,20 +378,45 @@ impl Shell {
         }
     }
 
-    /// One datagram from UDP channel `channel`.
+    /// One datagram from UDP channel `channel`: each frame passes the signing gate, then is
+    /// decoded and handed over. A sender with at least one frame handed over enters the
+    /// channel's peer table.
     fn datagram(&mut self, channel: u8, bytes: &[u8], from: SocketAddr) {
         let route = Route { link: LinkId::Udp(channel), peer: from };
-        let d = parse_datagram(bytes);
-        if d.is_malformed() {
-            IoCounters::add(&self.counters.malformed, 1);
+        let (mut delivered, mut refused) = (0usize, 0usize);
+        {
+            let mut gate = lock(&self.gate);
+            for_each_raw_frame(bytes, |raw| {
+                if !gate.admit(&raw, from) {
+                    refused += 1;
+                    return;
+                }
+                let incoming = match decode(&raw) {
+                    Decoded::Message(header, m) => Incoming::message(route, header, m),
+                    Decoded::UnknownCommand(u) => {
+                        Incoming { route, header: u.header, payload: Payload::UnknownCommand(u) }
+                    }
+                    Decoded::Rejected => return,
+                };
+                delivered += 1;
+                self.deliver(Inbound::Frame(incoming));
+            });
+        }
+        if delivered == 0 {
+            // Refused frames are counted by the gate; anything else held nothing usable.
+            if refused == 0 {
+                IoCounters::add(&self.counters.malformed, 1);
+            }
             return;
         }
-        self.peers[usize::from(channel)].heard(from);
-        for (header, m) in d.frames {
-            self.deliver(Inbound::Frame(Incoming::message(route, header, m)));
-        }
-        for u in d.unknown_commands {
-            self.deliver(Inbound::Frame(Incoming { route, header: u.header, payload: Payload::UnknownCommand(u) }));
+        let peers = &mut self.peers[usize::from(channel)];
+        if !peers.heard(from, Instant::now()) && self.last_peer_log.is_none_or(|t| t.elapsed() >= REFUSAL_LOG_EVERY) {
+            self.last_peer_log = Some(Instant::now());
+            tracing::warn!(
+                "autopilot: GCS link udp {channel}: peer table full of active peers, {from} gets no telemetry \
+                 (refused so far: {})",
+                peers.refused
+            );
         }
         self.wake();
     }
@@ -311,6 +429,7 @@ impl Shell {
             inbox: self.inbox.clone(),
             waker: Arc::clone(&self.waker),
             counters: Arc::clone(&self.counters),
+            gate: Arc::clone(&self.gate),
         };
         tokio::spawn(async move {
             link.serve(stream, rx).await;
@@ -336,6 +455,9 @@ impl Shell {
             IoCounters::add(if sent { &self.counters.sent } else { &self.counters.dropped }, n);
         };
         let mut targets = Vec::new();
+        let gate = Arc::clone(&self.gate);
+        let mut gate = lock(&gate);
+        let now = if gate.signing.is_on() { signing_now() } else { 0 };
         for out in frames {
             let header = self.header;
             self.header.sequence = self.header.sequence.wrapping_add(1);
@@ -345,6 +467,7 @@ impl Shell {
                     self.tx = encode_unknown_command_ack(header, *command, *result, *target);
                 }
             }
+            gate.sign(&mut self.tx, now);
             targets.clear();
             match out.dest {
                 Dest::All => {
@@ -367,6 +490,8 @@ impl Shell {
     fn effect(&self, effect: Effect) {
         let inbox = self.inbox.clone();
         let waker = Arc::clone(&self.waker);
+        let gate = Arc::clone(&self.gate);
+        let key_file = self.signing_key_file.clone();
         tokio::task::spawn_blocking(move || {
             let inbound = match effect {
                 Effect::SaveParams { params, path, ack } => {
@@ -376,6 +501,9 @@ impl Shell {
                     Inbound::ParamsLoaded { result: storage::load(*params, &path), ack }
                 }
                 Effect::SavePlan { path, text } => Inbound::PlanSaved { result: storage::save_plan(&path, &text) },
+                Effect::SetupSigning { key, timestamp, route } => {
+                    Inbound::SigningSet { result: set_signing(&gate, &key_file, key, timestamp), route }
+                }
             };
             // The queue only refuses when the lockstep thread has gone: the ack has no one to go to.
             if inbox.blocking_send(inbound).is_ok() && waker.wake().is_err() {
@@ -383,6 +511,20 @@ impl Shell {
             }
         });
     }
+}
+
+/// Stores the signing key (or removes the file), then switches every link to it.
+fn set_signing(
+    gate: &SharedGate,
+    path: &std::path::Path,
+    key: Option<SecretKey>,
+    timestamp: u64,
+) -> Result<bool, String> {
+    storage::save_signing_key(path, key.as_ref(), timestamp)?;
+    let on = key.is_some();
+    lock(gate).signing.set_key(key, timestamp);
+    tracing::info!("autopilot: MAVLink 2 signing {} (key file {})", if on { "on" } else { "off" }, path.display());
+    Ok(on)
 }
 
 #[cfg(test)]

@@ -5,11 +5,12 @@
 //!
 //! A TCP stream may split a frame across reads, so each connection keeps its own
 //! `hil::datagram::StreamParser`. Writes go through a bounded queue to a writer task, so a slow
-//! client loses frames (counted) instead of stalling the other links.
+//! client loses frames (counted) instead of stalling the other links. Every frame passes the
+//! signing [`super::Gate`] shared with the UDP links before it is decoded.
 
-use super::{Inbound, IoCounters};
+use super::{lock, Inbound, IoCounters, SharedGate};
 use crate::link::ground::{Incoming, LinkId, Payload, Route};
-use hil::datagram::{Decoded, StreamParser};
+use hil::datagram::{decode, Decoded, StreamParser};
 use std::net::SocketAddr;
 use std::sync::Arc;
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
@@ -26,6 +27,7 @@ pub struct Connection {
     pub inbox: mpsc::Sender<Inbound>,
     pub waker: Arc<hil::transport::Waker>,
     pub counters: Arc<IoCounters>,
+    pub gate: SharedGate,
 }
 
 impl Connection {
@@ -53,8 +55,13 @@ impl Connection {
                 Ok(n) => n,
             };
             let mut any = false;
-            parser.push(&buf[..n], |d| {
-                let incoming = match d {
+            let mut gate = lock(&self.gate);
+            parser.push_raw(&buf[..n], |raw| {
+                let Some(raw) = raw else { return IoCounters::add(&self.counters.malformed, 1) };
+                if !gate.admit(&raw, self.peer) {
+                    return;
+                }
+                let incoming = match decode(&raw) {
                     Decoded::Message(header, m) => Incoming::message(route, header, m),
                     Decoded::UnknownCommand(u) => {
                         Incoming { route, header: u.header, payload: Payload::UnknownCommand(u) }
@@ -69,6 +76,7 @@ impl Connection {
                 };
                 IoCounters::add(counter, 1);
             });
+            drop(gate);
             if any && self.waker.wake().is_err() {
                 tracing::error!("autopilot: cannot wake the lockstep thread");
             }

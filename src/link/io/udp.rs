@@ -3,12 +3,22 @@
 //! Instance N binds 127.0.0.1:18570+N and sends to 127.0.0.1:14550 (QGroundControl's port),
 //! and binds 127.0.0.1:14580+N and sends to 127.0.0.1:14540+N (the API port of MAVSDK and
 //! MAVROS; instances past 9 all use 14549, as PX4 does). Each channel answers every peer that
-//! talks to it: a table of the last [`MAX_PEERS`] addresses, not one remembered address.
+//! talks to it: a table of up to [`MAX_PEERS`] addresses, not one remembered address.
+//!
+//! When the table is full, a new peer takes the place of the one silent for longest, but
+//! never of an active one (heard within [`PEER_ACTIVE`] of wall time: ground stations send
+//! a HEARTBEAT every second of wall time, whatever the simulation's speed). When every peer
+//! is active the new one is refused (counted; its requests are still answered, since replies
+//! go to the sender's address, but it gets no broadcast telemetry until a place frees up).
+//! So a burst of frames from new ports can never cut off a ground station that is talking.
 
 use std::net::{Ipv4Addr, SocketAddr, SocketAddrV4};
+use std::time::{Duration, Instant};
 
-/// Most peers one channel remembers (the oldest is dropped first).
+/// Most peers one channel remembers.
 pub const MAX_PEERS: usize = 16;
+/// A peer heard within this much wall time is active: never evicted.
+pub const PEER_ACTIVE: Duration = Duration::from_secs(5);
 
 /// PX4's GCS port (QGroundControl listens here).
 pub const GCS_PORT: u16 = 14550;
@@ -32,28 +42,47 @@ pub fn localhost(port: u16) -> SocketAddr {
 #[derive(Clone, Debug)]
 pub struct Peers {
     default_remote: SocketAddr,
-    peers: Vec<SocketAddr>,
+    /// Each peer and when it was last heard.
+    peers: Vec<(SocketAddr, Instant)>,
+    /// New peers refused because every place was held by an active one.
+    pub refused: u64,
 }
 
 impl Peers {
     pub fn new(default_remote: SocketAddr) -> Self {
-        Self { default_remote, peers: Vec::new() }
+        Self { default_remote, peers: Vec::new(), refused: 0 }
     }
 
-    /// Remembers `from` (a peer that sent a valid frame).
-    pub fn heard(&mut self, from: SocketAddr) {
-        if from == self.default_remote || self.peers.contains(&from) {
-            return;
+    /// Remembers `from` (a peer that sent a valid frame) as heard at `now`. False when the
+    /// table is full of active peers and `from` was refused (counted in [`Self::refused`]).
+    pub fn heard(&mut self, from: SocketAddr, now: Instant) -> bool {
+        if from == self.default_remote {
+            return true;
         }
-        if self.peers.len() >= MAX_PEERS {
-            self.peers.remove(0);
+        if let Some(p) = self.peers.iter_mut().find(|(a, _)| *a == from) {
+            p.1 = now;
+            return true;
         }
-        self.peers.push(from);
+        if self.peers.len() < MAX_PEERS {
+            self.peers.push((from, now));
+            return true;
+        }
+        let silent = self.peers.iter_mut().min_by_key(|(_, heard)| *heard);
+        match silent {
+            Some(p) if now.saturating_duration_since(p.1) >= PEER_ACTIVE => {
+                *p = (from, now);
+                true
+            }
+            _ => {
+                self.refused += 1;
+                false
+            }
+        }
     }
 
     /// The default remote, then every other peer, each once.
     pub fn targets(&self) -> impl Iterator<Item = SocketAddr> + '_ {
-        std::iter::once(self.default_remote).chain(self.peers.iter().copied())
+        std::iter::once(self.default_remote).chain(self.peers.iter().map(|(a, _)| *a))
     }
 }
 
@@ -69,17 +98,48 @@ mod tests {
     }
 
     #[test]
-    fn the_peer_table_keeps_each_peer_once_and_forgets_the_oldest() {
+    fn the_peer_table_keeps_each_peer_once() {
+        let t0 = Instant::now();
         let mut p = Peers::new(localhost(14550));
-        p.heard(localhost(14550));
-        p.heard(localhost(40000));
-        p.heard(localhost(40000));
+        assert!(p.heard(localhost(14550), t0));
+        assert!(p.heard(localhost(40000), t0));
+        assert!(p.heard(localhost(40000), t0 + Duration::from_secs(1)));
         assert_eq!(p.targets().collect::<Vec<_>>(), vec![localhost(14550), localhost(40000)]);
-        for port in 0..MAX_PEERS as u16 {
-            p.heard(localhost(41000 + port));
-        }
+    }
+
+    /// The reproduction of the issue: 16 new ports in a burst used to evict a ground station.
+    #[test]
+    fn a_burst_of_new_ports_never_evicts_an_active_peer_and_is_refused_and_counted() {
+        let t0 = Instant::now();
+        let mut p = Peers::new(localhost(14550));
+        let gcs = localhost(40000);
+        p.heard(gcs, t0);
+        let burst = t0 + Duration::from_secs(2);
+        let accepted = (0..MAX_PEERS as u16 + 4).filter(|&k| p.heard(localhost(41000 + k), burst)).count();
+        assert_eq!(accepted, MAX_PEERS - 1);
+        assert_eq!(p.refused, 5);
         let t: Vec<_> = p.targets().collect();
         assert_eq!(t.len(), 1 + MAX_PEERS);
-        assert!(!t.contains(&localhost(40000)));
+        assert!(t.contains(&gcs));
+    }
+
+    #[test]
+    fn when_full_the_longest_silent_peer_gives_way_once_it_is_no_longer_active() {
+        let t0 = Instant::now();
+        let mut p = Peers::new(localhost(14550));
+        for k in 0..MAX_PEERS as u16 {
+            p.heard(localhost(41000 + k), t0 + Duration::from_millis(u64::from(k)));
+        }
+        // The first one added keeps talking; the second one is the longest silent.
+        let later = t0 + PEER_ACTIVE + Duration::from_millis(1);
+        p.heard(localhost(41000), later);
+        assert!(p.heard(localhost(42000), later));
+        let t: Vec<_> = p.targets().collect();
+        assert!(t.contains(&localhost(41000)) && t.contains(&localhost(42000)));
+        assert!(!t.contains(&localhost(41001)));
+        assert_eq!(p.refused, 0);
+        // Not yet silent long enough: refused.
+        assert!(!p.heard(localhost(42001), t0 + PEER_ACTIVE));
+        assert_eq!(p.refused, 1);
     }
 }
