@@ -264,12 +264,8 @@ pub fn run(opts: RunOptions, stop: Arc<AtomicBool>, mut plant_gone: impl FnMut()
     let spin = if opts.lockstep_cpu.is_some() { SpinMode::Always } else { SpinMode::Auto };
     let mut sim =
         SimLink::connect(opts.plant, spin).map_err(|e| anyhow::anyhow!("the simulator link to {}: {e}", opts.plant))?;
-    let io = Io::start(IoConfig {
-        instance: opts.instance,
-        system_id: 1,
-        waker: Arc::new(sim.waker()?),
-        signing_key_file: opts.signing_key_file.clone(),
-    })?;
+    let (waker, signing_key_file) = (Arc::new(sim.waker()?), opts.signing_key_file.clone());
+    let io = Io::start(IoConfig { instance: opts.instance, system_id: 1, waker, signing_key_file })?;
     // After the I/O thread has started, so that only this thread is pinned.
     if let Some(cpu) = opts.lockstep_cpu {
         hil::transport::pin_to_cpu(cpu)
