@@ -11,6 +11,9 @@
   2 replays). A signed blank SETUP_SIGNING turns signing off and removes the key file.
 * test_signing_key_file_at_start: a key file given with --signing-key is read at start:
   unsigned commands are refused from the first frame, signed ones are answered.
+* test_signing_over_tcp: the TCP link checks and signs like the UDP links, with one stream
+  table for all: an unsigned command over TCP is refused, a signed one is answered, and a
+  signed frame accepted over TCP and replayed over UDP is refused.
 * test_peer_flood_keeps_an_active_ground_station: 20 HEARTBEATs from new ports (more than the
   16 places of the peer table) do not cut off a ground station that is talking: it keeps
   receiving telemetry without sending anything more, and the 5 ports too many are refused
@@ -35,13 +38,15 @@ from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mav2
 
 from conftest import start_sitl
-from test_mission_pymavlink import Gcs
+from test_mission_pymavlink import Gcs, force_mavlink2
 
 mavlink = mavutil.mavlink
 
 SITL_INSTANCES = {"px4": 35}
 KEY_FILE_INSTANCE = 36
 FLOOD_INSTANCE = 37
+TCP_INSTANCE = 38
+TCP_BASE_PORT = 5760
 
 pytestmark = pytest.mark.timeout(240)
 
@@ -260,6 +265,49 @@ def test_signing_key_file_at_start(tmp_path):
     finally:
         sitl.stop()
     assert final_counts(sitl)["unsigned"] == 1
+
+
+def test_signing_over_tcp(tmp_path):
+    key_file = tmp_path / "tcp.key"
+    key_file.write_text(f"key {KEY.hex()}\n")
+    sitl = start_sitl(TCP_INSTANCE, "px4", tmp_path, extra_args=("--signing-key", str(key_file)))
+    port = TCP_BASE_PORT + 10 * TCP_INSTANCE
+    try:
+        m = force_mavlink2(mavutil.mavlink_connection(
+            f"tcp:127.0.0.1:{port}", source_system=255, source_component=190, autoreconnect=False))
+        m.setup_signing(KEY, sign_outgoing=True, link_id=2)
+        assert m.wait_heartbeat(timeout=10) is not None, "no signed HEARTBEAT over TCP"
+        # An unsigned command on a second TCP connection: refused.
+        bad = socket.create_connection(("127.0.0.1", port), timeout=5)
+        bad.settimeout(0.05)
+        raw = Raw(sitl)
+        bad.sendall(raw.frame(request_home()))
+        reader = mav2.MAVLink(None)
+        reader.robust_parsing = True
+        acks = []
+        end = time.monotonic() + NO_ANSWER_S
+        while time.monotonic() < end:
+            try:
+                data = bad.recv(65536)
+            except socket.timeout:
+                continue
+            acks += [x for x in reader.parse_buffer(data) or [] if x.get_type() == "COMMAND_ACK"]
+        assert acks == [], "an unsigned command over TCP was answered"
+        # A signed one is answered; the same bytes replayed over UDP are not.
+        frame = bytes(request_home().pack(m.mav))
+        m.write(frame)
+        ack = m.recv_match(type="COMMAND_ACK", blocking=True, timeout=3)
+        assert ack is not None and ack.result == mavlink.MAV_RESULT_ACCEPTED, f"signed command over TCP: {ack}"
+        assert m.mav.signing.goodsig_count > 0 and m.mav.signing.badsig_count == 0
+        raw.send(frame)
+        assert raw.acks() == [], "a signed TCP frame replayed over UDP was answered"
+        bad.close()
+        raw.close()
+        m.close()
+    finally:
+        sitl.stop()
+    counts = final_counts(sitl)
+    assert (counts["unsigned"], counts["replay"], counts["bad_signature"]) == (1, 1, 0), counts
 
 
 def test_peer_flood_keeps_an_active_ground_station(tmp_path):
