@@ -132,6 +132,9 @@ fn signing_now() -> u64 {
 impl Gate {
     /// Whether `raw` from `from` may go on to be decoded; a refusal is counted and logged.
     pub fn admit(&mut self, raw: &RawFrame<'_>, from: SocketAddr) -> bool {
+        if !self.signing.is_on() {
+            return true;
+        }
         let Err(why) = self.signing.check(raw, signing_now()) else { return true };
         if self.last_log.is_none_or(|t| t.elapsed() >= REFUSAL_LOG_EVERY) {
             self.last_log = Some(Instant::now());
@@ -513,6 +516,9 @@ impl Shell {
     }
 }
 
+/// One key change at a time (file and links), whatever the order the blocking pool runs them.
+static KEY_CHANGE: Mutex<()> = Mutex::new(());
+
 /// Stores the signing key (or removes the file), then switches every link to it.
 fn set_signing(
     gate: &SharedGate,
@@ -520,6 +526,7 @@ fn set_signing(
     key: Option<SecretKey>,
     timestamp: u64,
 ) -> Result<bool, String> {
+    let _one_at_a_time = KEY_CHANGE.lock().unwrap_or_else(PoisonError::into_inner);
     storage::save_signing_key(path, key.as_ref(), timestamp)?;
     let on = key.is_some();
     lock(gate).signing.set_key(key, timestamp);
