@@ -587,7 +587,7 @@ mod tests {
         let mut out = Outbox::default();
         setup(sender, &SETUP_SIGNING_DATA { initial_timestamp: TIMESTAMP_END, ..s }, &mut out);
         assert!(out.effects.is_empty());
-        assert_eq!(out.messages().count(), 1, "a STATUSTEXT says why");
+        assert_eq!(out.refusals.len(), 1, "a STATUSTEXT says why (to the sender, from the core)");
         let failed = key_stored(Err("disk full".into()), sender.route);
         assert!(
             matches!(failed.messages().next(), Some((super::super::Dest::Reply(r), MavMessage::STATUSTEXT(_))) if r == sender.route)
