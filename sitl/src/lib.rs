@@ -4,6 +4,7 @@
 //! * [`sim`]: plant + sensors + faults on the lockstep clock;
 //! * [`sensors`]: HIL_SENSOR / HIL_GPS / HIL_STATE_QUATERNION / ODOMETRY from the true state,
 //!   expressed in MAVLink's frames by [`ned_truth`];
+//! * [`battery`]: the flight battery's BATTERY_STATUS;
 //! * [`faults`]: motor efficiency and GPS loss; [`scenario`]: the scenario file (the plant's
 //!   sections plus home, sensors and faults);
 //! * [`pacing`]: wall-clock pacing at `--speed N`; [`truth_log`]: the ground-truth CSV.
@@ -11,6 +12,7 @@
 //! The wire contract itself (actuator encoding, frames, geodesy, datagram parsing, ports) is
 //! the `hil` crate, shared with the autopilot.
 
+pub mod battery;
 pub mod faults;
 pub mod link;
 pub mod ned_truth;

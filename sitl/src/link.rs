@@ -4,15 +4,19 @@
 //!
 //! 1. The server binds `127.0.0.1:4560+instance` (or `--bind`). The autopilot is the client
 //!    and speaks first (a HEARTBEAT). Until then the server polls with a 100 ms timeout.
-//!    Replies go to the *peer*: the first address that sent a valid MAVLink frame, replaced
-//!    whenever a HEARTBEAT arrives from another address (an autopilot restart). Frames from
-//!    other addresses are counted as `other` and ignored.
+//!    Replies go to the *peer*: the first address that sent a valid MAVLink frame. The link is
+//!    one session: the peer keeps the plant while it is alive, i.e. while a valid frame from it
+//!    arrived within the last [`LinkConfig::peer_timeout`] of wall time. Frames from any other
+//!    address are counted as `intruder` and ignored, HEARTBEATs included; only once the peer
+//!    is declared dead does a HEARTBEAT from another address take over (a restarted
+//!    autopilot), and it is sent the pending step at once.
 //! 2. Step k (`time_usec` = k·dt_us): the server sends HIL_GPS (when due), HIL_STATE_QUATERNION,
-//!    ODOMETRY and finally HIL_SENSOR (id 0, PX4's lockstep trigger), all in one datagram (or
-//!    one datagram each with `--split-datagrams`), MAVLink 2, system 1 / component
-//!    [`hil::ports::SIM_COMPONENT_ID`].
+//!    ODOMETRY, BATTERY_STATUS (when due) and finally HIL_SENSOR (id 0, PX4's lockstep
+//!    trigger), all in one datagram (or one datagram each with `--split-datagrams`), MAVLink 2,
+//!    system 1 / component [`hil::ports::SIM_COMPONENT_ID`].
 //! 3. It waits for HIL_ACTUATOR_CONTROLS with `time_usec` equal to step k's. Controls for other
-//!    times are `stale`, other messages `other`, datagrams without a valid frame `garbage`;
+//!    times are `stale` (a late or duplicated answer), other messages of the peer `other`,
+//!    datagrams without a valid frame `garbage`;
 //!    every datagram is parsed on its own (MAVLink 1 or 2), so nothing can stall the next one.
 //! 4. On the answer it integrates [t_k, t_{k+1}) with the decoded input held
 //!    ([`hil::Actuation`], [`plant_input`]), logs the truth, and sends step k+1 when the pacer
@@ -52,6 +56,17 @@ pub const MAX_SPEED_SPIN: Duration = Duration::from_millis(2);
 const _: () = assert!(MAX_SPEED_SPIN.as_nanos() > SPIN_BUDGET.as_nanos());
 /// Largest datagram read (bigger ones are truncated and counted as garbage unless a frame fits).
 const RX_BUFFER: usize = 65_536;
+/// Frames of one step: HIL_GPS, HIL_STATE_QUATERNION, ODOMETRY, BATTERY_STATUS, HIL_SENSOR.
+const STEP_FRAMES: usize = 5;
+
+/// A line on stderr. A closed or failing stderr must not stop the plant (`eprintln!` would
+/// panic): the line is then lost.
+pub fn note(line: &str) {
+    let mut err = io::stderr().lock();
+    if writeln!(err, "{line}").is_err() {
+        // Nothing else to tell it to.
+    }
+}
 
 /// Link settings.
 #[derive(Clone, Copy, Debug)]
@@ -68,7 +83,15 @@ pub struct LinkConfig {
     /// step's frames in one datagram (the default: one wake-up and one read per step for the
     /// autopilot; PX4 and any MAVLink UDP reader parse several frames per datagram).
     pub split: bool,
+    /// Wall time without a frame from the peer after which it counts as dead and another
+    /// address may take the link over with a HEARTBEAT.
+    pub peer_timeout: Duration,
 }
+
+/// Default of [`LinkConfig::peer_timeout`]: long against any pause of a live autopilot (it
+/// answers every step, and heartbeats every second while the plant is silent), short enough
+/// that a restarted one gets the plant within a few seconds.
+pub const PEER_TIMEOUT: Duration = Duration::from_secs(3);
 
 impl Default for LinkConfig {
     fn default() -> Self {
@@ -78,6 +101,7 @@ impl Default for LinkConfig {
             max_time: None,
             spin: SpinMode::Auto,
             split: false,
+            peer_timeout: PEER_TIMEOUT,
         }
     }
 }
@@ -93,8 +117,13 @@ pub struct Counters {
     pub stale: u64,
     /// Datagrams without a valid MAVLink frame.
     pub garbage: u64,
-    /// Valid frames of other message types, or from an address that is not the peer.
+    /// Valid frames of the peer's of other message types.
     pub other: u64,
+    /// Valid frames from an address that is not the peer (while the peer is alive, or not a
+    /// HEARTBEAT once it is dead): ignored.
+    pub intruder: u64,
+    /// Times another address took over the link from a dead peer.
+    pub takeovers: u64,
     /// Sends the kernel refused (the step is resent after the timeout).
     pub send_errors: u64,
 }
@@ -103,8 +132,15 @@ impl fmt::Display for Counters {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(
             f,
-            "steps={} resends={} stale={} garbage={} other={} send_errors={}",
-            self.steps, self.resends, self.stale, self.garbage, self.other, self.send_errors
+            "steps={} resends={} stale={} garbage={} other={} intruder={} takeovers={} send_errors={}",
+            self.steps,
+            self.resends,
+            self.stale,
+            self.garbage,
+            self.other,
+            self.intruder,
+            self.takeovers,
+            self.send_errors
         )
     }
 }
@@ -113,7 +149,7 @@ impl fmt::Display for Counters {
 #[derive(Debug, Default)]
 struct StepDatagrams {
     bytes: Vec<u8>,
-    ends: [usize; 4],
+    ends: [usize; STEP_FRAMES],
     count: usize,
     sequence: u8,
 }
@@ -133,8 +169,8 @@ impl StepDatagrams {
     }
 
     /// The datagrams, in send order.
-    fn slices(&self) -> ([&[u8]; 4], usize) {
-        let mut out: [&[u8]; 4] = [&[]; 4];
+    fn slices(&self) -> ([&[u8]; STEP_FRAMES], usize) {
+        let mut out: [&[u8]; STEP_FRAMES] = [&[]; STEP_FRAMES];
         let mut start = 0;
         for (i, &end) in self.ends[..self.count].iter().enumerate() {
             out[i] = &self.bytes[start..end];
@@ -168,6 +204,10 @@ pub struct LockstepServer {
     sim: Simulation,
     cfg: LinkConfig,
     peer: Option<SocketAddr>,
+    /// When the last valid frame from the peer arrived (wall time).
+    peer_seen: Option<Instant>,
+    /// The last intruding address reported on stderr (each new one is reported once).
+    intruder_seen: Option<SocketAddr>,
     counters: Counters,
     pacer: Pacer,
     tx: StepDatagrams,
@@ -185,6 +225,8 @@ impl LockstepServer {
             sim,
             cfg,
             peer: None,
+            peer_seen: None,
+            intruder_seen: None,
             counters: Counters::default(),
             pacer: Pacer::new(cfg.speed),
             tx: StepDatagrams::default(),
@@ -280,6 +322,9 @@ impl LockstepServer {
         }
         self.tx.push(&MavMessage::HIL_STATE_QUATERNION(m.state));
         self.tx.push(&MavMessage::ODOMETRY(m.odometry));
+        if let Some(battery) = m.battery {
+            self.tx.push(&MavMessage::BATTERY_STATUS(battery));
+        }
         self.tx.push(&MavMessage::HIL_SENSOR(m.sensor));
     }
 
@@ -328,7 +373,7 @@ impl LockstepServer {
             if let Some(answer) = r.answer {
                 if r.wrench && !self.warned_wrench && self.sim.plant().actuator().model == ActuatorModel::Rotors {
                     self.warned_wrench = true;
-                    eprintln!("sitl: warning: wrench-mode controls on a rotor plant: the rotors get no command");
+                    note("sitl: warning: wrench-mode controls on a rotor plant: the rotors get no command");
                 }
                 return Ok(Some((plant_input(answer), resent)));
             }
@@ -352,18 +397,26 @@ impl LockstepServer {
         }
     }
 
-    /// Parses datagram `rx[..n]` from `src` and updates the peer and the counters.
+    /// Parses datagram `rx[..n]` from `src` and updates the peer and the counters (see the
+    /// module docs: one session per peer, taken over only from a dead peer by a HEARTBEAT).
     fn classify(&mut self, n: usize, src: SocketAddr, time_usec: u64) -> Classified {
+        let now = Instant::now();
         let mut r = Classified::default();
-        let mut peer = self.peer;
+        let from_peer = self.peer == Some(src);
+        let peer_dead =
+            self.peer.is_none() || self.peer_seen.is_none_or(|seen| now.duration_since(seen) > self.cfg.peer_timeout);
+        // Without a peer any valid frame opens the session; a dead peer's session is taken over
+        // by a HEARTBEAT only.
+        let first = self.peer.is_none();
+        let mut accepted = from_peer;
         let counters = &mut self.counters;
         let on_message = |_, msg| {
-            if peer != Some(src) {
-                if peer.is_none() || matches!(msg, MavMessage::HEARTBEAT(_)) {
-                    peer = Some(src);
+            if !accepted {
+                if first || (peer_dead && matches!(msg, MavMessage::HEARTBEAT(_))) {
+                    accepted = true;
                     r.new_peer = true;
                 } else {
-                    counters.other += 1;
+                    counters.intruder += 1;
                     return;
                 }
             }
@@ -381,10 +434,20 @@ impl LockstepServer {
         if tally.messages == 0 {
             self.counters.garbage += 1;
         }
-        if r.new_peer && self.peer.is_some() {
-            eprintln!("sitl: new peer {src} (was {})", self.peer.map_or_else(String::new, |p| p.to_string()));
+        if accepted {
+            self.peer_seen = Some(now);
+        } else if tally.messages > 0 && self.intruder_seen != Some(src) {
+            self.intruder_seen = Some(src);
+            let peer = self.peer.map_or_else(String::new, |p| p.to_string());
+            note(&format!("sitl: ignoring {src}: the link belongs to {peer} while it is alive"));
         }
-        self.peer = peer;
+        if r.new_peer {
+            if let Some(old) = self.peer {
+                self.counters.takeovers += 1;
+                note(&format!("sitl: new peer {src} (was {old}, silent for more than {:?})", self.cfg.peer_timeout));
+            }
+            self.peer = Some(src);
+        }
         r
     }
 }
@@ -422,7 +485,16 @@ mod tests {
 
     #[test]
     fn counters_print_on_one_line() {
-        let c = Counters { steps: 5, resends: 1, stale: 2, garbage: 3, other: 4, send_errors: 6 };
-        assert_eq!(c.to_string(), "steps=5 resends=1 stale=2 garbage=3 other=4 send_errors=6");
+        let c = Counters {
+            steps: 5,
+            resends: 1,
+            stale: 2,
+            garbage: 3,
+            other: 4,
+            intruder: 7,
+            takeovers: 8,
+            send_errors: 6,
+        };
+        assert_eq!(c.to_string(), "steps=5 resends=1 stale=2 garbage=3 other=4 intruder=7 takeovers=8 send_errors=6");
     }
 }

@@ -2,17 +2,19 @@
 //!
 //! ```text
 //! sitl [--scenario FILE] [--seed N] [--instance N | --bind ADDR] [--rate HZ] [--speed N|max]
-//!      [--timeout-ms MS] [--max-time S] [--log FILE] [--cpu N]
+//!      [--timeout-ms MS] [--peer-timeout-ms MS] [--max-time S] [--log FILE] [--cpu N]
+//!      [--battery-capacity MAH] [--battery-cells N] [--battery-start FRACTION]
 //! ```
 
 use anyhow::Context;
 use clap::Parser;
 use hil::ports::sim_port;
 use hil::transport::pin_to_cpu;
-use sitl::link::{LinkConfig, LockstepServer};
+use sitl::link::{note, LinkConfig, LockstepServer};
 use sitl::pacing::Speed;
 use sitl::sim::Simulation;
 use sitl::Scenario;
+use std::io::Write;
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -44,6 +46,19 @@ struct Cli {
     /// Wall milliseconds to wait for an answer before resending the step.
     #[arg(long, default_value_t = 50, value_name = "MS", value_parser = clap::value_parser!(u64).range(1..))]
     timeout_ms: u64,
+    /// Wall milliseconds without a frame from the autopilot after which it counts as gone and
+    /// another address may take the link over with a HEARTBEAT.
+    #[arg(long, default_value_t = 3000, value_name = "MS", value_parser = clap::value_parser!(u64).range(1..=3_600_000))]
+    peer_timeout_ms: u64,
+    /// Battery capacity, mAh (overrides the scenario's `[battery] capacity_mah`).
+    #[arg(long, value_name = "MAH")]
+    battery_capacity: Option<f64>,
+    /// Battery cells in series (overrides `[battery] cells`).
+    #[arg(long, value_name = "N")]
+    battery_cells: Option<u8>,
+    /// State of charge at start, 0..1 (overrides `[battery] start_charge`).
+    #[arg(long, value_name = "FRACTION")]
+    battery_start: Option<f64>,
     /// Stop after this much simulated time, s.
     #[arg(long, value_name = "SECONDS")]
     max_time: Option<f64>,
@@ -80,6 +95,13 @@ fn main() -> anyhow::Result<()> {
     if let Some(seed) = cli.seed {
         scenario.plant.seed = seed;
     }
+    let battery = &mut scenario.battery;
+    battery.capacity_mah = cli.battery_capacity.unwrap_or(battery.capacity_mah);
+    battery.cells = cli.battery_cells.unwrap_or(battery.cells);
+    battery.start_charge = cli.battery_start.unwrap_or(battery.start_charge);
+    if let Err((field, why)) = battery.check() {
+        anyhow::bail!("battery {field} {why} (--battery-capacity, --battery-cells, --battery-start)");
+    }
     let sim = Simulation::new(&scenario, scenario.plant.initial_state_or_zero(), cli.rate)?;
     let (dt_us, substeps) = (sim.dt_us(), sim.substeps());
     let bind = match cli.bind {
@@ -95,6 +117,7 @@ fn main() -> anyhow::Result<()> {
         max_time: cli.max_time,
         spin: cli.spin,
         split: cli.split_datagrams,
+        peer_timeout: Duration::from_millis(cli.peer_timeout_ms),
     };
     let mut server = LockstepServer::bind(bind, sim, cfg).with_context(|| format!("cannot bind UDP {bind}"))?;
     if let Some(path) = &cli.log {
@@ -109,17 +132,32 @@ fn main() -> anyhow::Result<()> {
         Speed::Max => "max".to_string(),
         Speed::Factor(f) => format!("{f}x"),
     };
-    println!(
-        "sitl: listening on {} (scenario {:?}, rate {} Hz, dt {} us, {} substeps, speed {}, timeout {} ms)",
+    let line = format!(
+        "sitl: listening on {} (scenario {:?}, rate {} Hz, dt {} us, {} substeps, speed {}, timeout {} ms, battery {} mAh {}S at {} %)",
         server.local_addr()?,
         scenario.plant.name,
         cli.rate,
         dt_us,
         substeps,
         speed,
-        cli.timeout_ms
+        cli.timeout_ms,
+        scenario.battery.capacity_mah,
+        scenario.battery.cells,
+        scenario.battery.start_charge * 100.0
     );
+    // A closed stdout (the reader went away) must not stop the plant.
+    let mut out = std::io::stdout().lock();
+    if writeln!(out, "{line}").and_then(|()| out.flush()).is_err() {
+        note("sitl: stdout is closed");
+    }
+    drop(out);
     let counters = server.run(&stop)?;
-    eprintln!("sitl: {counters} t={}", server.simulation().time());
+    let b = server.simulation().battery();
+    note(&format!(
+        "sitl: {counters} t={} battery={:.1}% consumed={:.0}mAh",
+        server.simulation().time(),
+        b.charge() * 100.0,
+        b.consumed_mah()
+    ));
     Ok(())
 }

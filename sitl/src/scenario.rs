@@ -1,4 +1,4 @@
-//! The `sitl` process's scenario file: the plant's sections (see `plant::scenario`) plus three
+//! The `sitl` process's scenario file: the plant's sections (see `plant::scenario`) plus four
 //! of its own, side by side in one TOML file.
 //!
 //! ```toml
@@ -16,15 +16,20 @@
 //! time = 5.0
 //! motor = 1
 //! efficiency = 0.5
+//! [battery]                      # see `plant::battery::BatteryParams`
+//! capacity_mah = 5000
+//! cells = 4
+//! start_charge = 1.0
 //! ```
 //!
-//! The file is read once as a TOML table; `home`, `sensors` and `faults` are taken out and
+//! The file is read once as a TOML table; `home`, `sensors`, `faults` and `battery` are taken out and
 //! parsed here, the rest goes to [`plant::Scenario`], which refuses unknown keys. Errors name
 //! the offending field.
 
 use crate::faults::{self, Fault};
 use crate::sensors::SensorConfig;
 use hil::geo::Home;
+use plant::battery::BatteryParams;
 use plant::scenario::{finite, invalid};
 use plant::ScenarioError;
 use serde::de::DeserializeOwned;
@@ -41,10 +46,12 @@ pub struct Scenario {
     pub sensors: SensorConfig,
     /// Injected faults, applied on step boundaries.
     pub faults: Vec<Fault>,
+    /// The flight battery.
+    pub battery: BatteryParams,
 }
 
 /// The keys this module reads; every other key belongs to the plant.
-const OWN_KEYS: [&str; 3] = ["home", "sensors", "faults"];
+const OWN_KEYS: [&str; 4] = ["home", "sensors", "faults", "battery"];
 
 fn section<T: DeserializeOwned + Default>(
     table: &mut toml::Table,
@@ -68,9 +75,10 @@ impl Scenario {
         let home = section(&mut table, OWN_KEYS[0], origin)?;
         let sensors = section(&mut table, OWN_KEYS[1], origin)?;
         let faults = section(&mut table, OWN_KEYS[2], origin)?;
+        let battery = section(&mut table, OWN_KEYS[3], origin)?;
         let plant: plant::Scenario = toml::Value::Table(table).try_into().map_err(parse)?;
         plant.validate()?;
-        let s = Self { plant, home, sensors, faults };
+        let s = Self { plant, home, sensors, faults, battery };
         s.validate_own()?;
         Ok(s)
     }
@@ -117,7 +125,8 @@ impl Scenario {
         if !(1.0..=50.0).contains(&finite("sensors.gps_rate_hz", s.gps_rate_hz)?) {
             return Err(invalid("sensors.gps_rate_hz", format!("must be in [1, 50] Hz, got {}", s.gps_rate_hz)));
         }
-        faults::validate(&self.faults)
+        faults::validate(&self.faults)?;
+        self.battery.check().map_err(|(field, reason)| invalid(format!("battery.{field}"), reason))
     }
 }
 
@@ -148,6 +157,7 @@ mod tests {
         assert_eq!((s.plant.seed, s.plant.ground, s.plant.vehicle.mass), (7, true, 2.0));
         assert_eq!((s.home.lat, s.home.lon, s.home.alt), (10.0, 8.545594, 488.0));
         assert!(!s.sensors.noise && s.sensors.gps_rate_hz == 5.0 && s.sensors.accel_sigma == 0.05);
+        assert_eq!(s.battery, BatteryParams::default());
         assert_eq!(
             s.faults,
             vec![Fault::Motor { time: 1.0, motor: 3, efficiency: 0.25 }, Fault::GpsLoss { time: 2.0, duration: 1.0 },]
@@ -170,5 +180,9 @@ mod tests {
         );
         assert!(err("[[faults]]\nkind = \"gps_loss\"\ntime = 1.0\nduration = 1.0\nmotor = 1").contains("motor"));
         assert!(err("[[faults]]\nkind = \"battery\"\ntime = 1.0").contains("battery"));
+        assert!(err("[battery]\ncapacity_mah = 0").contains("battery.capacity_mah"));
+        assert!(err("[battery]\ncells = 20").contains("battery.cells"));
+        assert!(err("[battery]\nstart_charge = nan").contains("battery.start_charge"));
+        assert!(err("[battery]\nvolts = 3").contains("volts"));
     }
 }

@@ -1,16 +1,21 @@
-//! The simulated vehicle on the lockstep clock: plant + sensors + faults.
+//! The simulated vehicle on the lockstep clock: plant + sensors + faults + battery.
 //!
 //! Lockstep step k spans [t_k, t_{k+1}) with t_k = k·dt_lockstep and `time_usec` = k·dt_us
 //! exactly (integer microseconds). The plant integrates each lockstep step in n equal RK4
 //! substeps, n = ⌈dt_lockstep / scenario.dt⌉, with the actuator input held. Faults are
-//! evaluated at t_k and held for the step.
+//! evaluated at t_k and held for the step. The battery ([`plant::battery`]) draws the power of
+//! the rotor thrusts at t_k for the whole step; once it is empty the rotors get nothing.
 
+use crate::battery::{battery_status, BATTERY_RATE_HZ};
 use crate::faults::{effects_at, Fault, FaultEffects};
 use crate::ned_truth::NedTruth;
 use crate::scenario::Scenario;
 use crate::sensors::SensorSuite;
-use mavlink::dialects::common::{HIL_GPS_DATA, HIL_SENSOR_DATA, HIL_STATE_QUATERNION_DATA, ODOMETRY_DATA};
+use mavlink::dialects::common::{
+    BATTERY_STATUS_DATA, HIL_GPS_DATA, HIL_SENSOR_DATA, HIL_STATE_QUATERNION_DATA, ODOMETRY_DATA,
+};
 use nalgebra::{Vector3, Vector4};
+use plant::battery::Battery;
 use plant::{ActuatorInput, Plant, PlantState};
 
 /// A lockstep rate that does not give an integer number of microseconds per step.
@@ -27,12 +32,13 @@ pub fn step_micros(rate_hz: u32) -> Result<u64, RateError> {
     }
 }
 
-/// The messages of one lockstep step, in send order but HIL_GPS optional.
+/// The messages of one lockstep step, in send order, HIL_GPS and BATTERY_STATUS when due.
 #[derive(Clone, Debug)]
 pub struct StepMessages {
     pub gps: Option<HIL_GPS_DATA>,
     pub state: HIL_STATE_QUATERNION_DATA,
     pub odometry: ODOMETRY_DATA,
+    pub battery: Option<BATTERY_STATUS_DATA>,
     pub sensor: HIL_SENSOR_DATA,
 }
 
@@ -51,6 +57,8 @@ pub struct Simulation {
     last_input: ActuatorInput,
     gps_period_slots: f64,
     last_gps_slot: Option<u64>,
+    battery: Battery,
+    last_battery_slot: Option<u64>,
 }
 
 impl Simulation {
@@ -74,6 +82,8 @@ impl Simulation {
             last_input: ActuatorInput::Motors(Vector4::zeros()),
             gps_period_slots: scenario.sensors.gps_rate_hz * 1e-6,
             last_gps_slot: None,
+            battery: Battery::new(scenario.battery),
+            last_battery_slot: None,
         };
         sim.apply_faults();
         Ok(sim)
@@ -111,6 +121,11 @@ impl Simulation {
         self.plant.state()
     }
 
+    /// The flight battery.
+    pub fn battery(&self) -> &Battery {
+        &self.battery
+    }
+
     /// The fault effects in force during the current step.
     pub fn fault_effects(&self) -> &FaultEffects {
         &self.effects
@@ -136,8 +151,17 @@ impl Simulation {
             gps: if self.gps_due() { Some(self.sensors.hil_gps(t_us, &truth)) } else { None },
             state: self.sensors.hil_state_quaternion(t_us, &truth),
             odometry: self.sensors.odometry(t_us, &truth),
+            battery: if self.battery_due() { Some(battery_status(&self.battery)) } else { None },
             sensor: self.sensors.hil_sensor(t_us, &truth),
         }
+    }
+
+    /// True when step k starts a new BATTERY_STATUS period.
+    fn battery_due(&mut self) -> bool {
+        let slot = self.time_usec() * BATTERY_RATE_HZ / 1_000_000;
+        let due = self.last_battery_slot != Some(slot);
+        self.last_battery_slot = Some(slot);
+        due
     }
 
     /// True when step k starts a new GPS period (and no GPS loss is in force).
@@ -148,8 +172,19 @@ impl Simulation {
         due && !self.effects.gps_lost
     }
 
-    /// Integrates from t_k to t_{k+1} with `input` held, then moves to step k+1.
+    /// Integrates from t_k to t_{k+1} with `input` held, then moves to step k+1. The battery
+    /// draws the power of the rotor thrusts at t_k; an empty one gives the rotors nothing.
     pub fn advance(&mut self, input: ActuatorInput) {
+        let thrusts = self.plant.rotor_thrusts(&input);
+        self.battery.draw(&thrusts.into(), self.dt_us as f64 * 1e-6);
+        let input = if self.battery.is_empty() {
+            match input {
+                ActuatorInput::Motors(_) => ActuatorInput::Motors(Vector4::zeros()),
+                ActuatorInput::Wrench { .. } => ActuatorInput::Wrench { thrust: 0.0, torque: Vector3::zeros() },
+            }
+        } else {
+            input
+        };
         for _ in 0..self.substeps {
             self.plant.step(&input);
         }
@@ -237,5 +272,33 @@ mod tests {
         assert_eq!(sim.plant().motor_efficiency(), &Vector4::repeat(1.0));
         sim.advance(ActuatorInput::Motors(Vector4::zeros()));
         assert_eq!(sim.plant().motor_efficiency(), &Vector4::new(1.0, 1.0, 1.0, 0.0));
+    }
+
+    #[test]
+    fn battery_status_goes_out_at_ten_hertz_and_an_empty_pack_stops_the_rotors() {
+        let mut s = scenario();
+        // 1 mAh at 50 % is 0.5 mAh: a few seconds of full throttle (~130 A at 1 kHz steps).
+        s.battery.capacity_mah = 1.0;
+        s.battery.start_charge = 0.5;
+        let mut sim = Simulation::new(&s, PlantState::default(), 1000).unwrap();
+        let mut battery_steps = vec![];
+        let mut empty_at = None;
+        for k in 0..2000u64 {
+            let m = sim.messages();
+            if let Some(b) = m.battery {
+                battery_steps.push(k);
+                assert!(b.battery_remaining <= 50);
+            }
+            sim.advance(ActuatorInput::Motors(Vector4::repeat(1.0)));
+            if sim.battery().is_empty() && empty_at.is_none() {
+                empty_at = Some(k);
+            }
+        }
+        assert_eq!(&battery_steps[..3], &[0, 100, 200]);
+        let k = empty_at.expect("the pack ran empty");
+        assert!(k > 10, "empty at step {k}");
+        // Empty: the set points are zero, the rotors spin down through their lag.
+        assert!(sim.state().rotor_thrust.iter().all(|&t| t < 0.1), "{:?}", sim.state().rotor_thrust);
+        assert_eq!(sim.battery().current(), 0.0);
     }
 }

@@ -32,8 +32,19 @@ struct Running {
 
 impl Running {
     fn start(scenario: &Scenario, timeout: Duration) -> Self {
+        Self::start_with(scenario, timeout, sitl::link::PEER_TIMEOUT)
+    }
+
+    fn start_with(scenario: &Scenario, timeout: Duration, peer_timeout: Duration) -> Self {
         let sim = Simulation::new(scenario, scenario.plant.initial_state_or_zero(), 1000).unwrap();
-        let cfg = LinkConfig { timeout, speed: Speed::Max, max_time: None, spin: Default::default(), split: true };
+        let cfg = LinkConfig {
+            timeout,
+            speed: Speed::Max,
+            max_time: None,
+            spin: Default::default(),
+            split: true,
+            peer_timeout,
+        };
         let mut server = LockstepServer::bind("127.0.0.1:0".parse().unwrap(), sim, cfg).unwrap();
         let addr = server.local_addr().unwrap();
         let stop = Arc::new(AtomicBool::new(false));
@@ -92,9 +103,11 @@ fn time_advances_by_exactly_dt_per_answered_step_and_messages_come_in_order() {
         assert_eq!(step.state.as_ref().unwrap().time_usec, k * DT_US);
         assert_eq!(step.odometry.as_ref().unwrap().time_usec, k * DT_US);
         assert_eq!(step.sensor.id, 0);
+        // HIL_GPS and BATTERY_STATUS at 10 Hz.
         let gps_due = k % 100 == 0;
         assert_eq!(step.gps.is_some(), gps_due, "step {k}");
-        let expect: &[u32] = if gps_due { &[113, 115, 331, 107] } else { &[115, 331, 107] };
+        assert_eq!(step.battery.is_some(), gps_due, "step {k}");
+        let expect: &[u32] = if gps_due { &[113, 115, 331, 147, 107] } else { &[115, 331, 107] };
         assert_eq!(step.order, expect);
         ap.answer_motors(step.time_usec(), [HOVER; 4], false);
     }
@@ -209,7 +222,7 @@ fn a_thousand_garbage_datagrams_change_only_the_garbage_counter() {
     assert_eq!(ap.recv_step().time_usec(), 100 * DT_US);
     let (c, _, _) = run.finish();
     assert_eq!(sent, 1000);
-    assert_eq!(c, Counters { steps: 100, resends: 0, stale: 0, garbage: 1000, other: 1, send_errors: 0 });
+    assert_eq!(c, Counters { steps: 100, garbage: 1000, other: 1, ..Counters::default() });
 }
 
 #[test]
@@ -333,8 +346,32 @@ fn the_attitude_quaternion_is_that_of_the_flipped_euler_angles() {
 }
 
 #[test]
-fn a_heartbeat_from_a_new_address_takes_over_the_link() {
+fn another_address_cannot_take_the_link_from_a_live_peer() {
     let run = Running::start(&quiet(Scenario::sitl_default()), PATIENT);
+    let mut a = FakeAutopilot::new(run.addr);
+    a.heartbeat(false);
+    let mut impostor = FakeAutopilot::new(run.addr);
+    impostor.set_timeout(Duration::from_millis(200));
+    for k in 0..50u64 {
+        let s = a.recv_step();
+        assert_eq!(s.time_usec(), k * DT_US);
+        // The impostor heartbeats and answers every step first, with the rotors stopped.
+        impostor.heartbeat(false);
+        impostor.send(&FakeAutopilot::controls(s.time_usec(), common::LOCKSTEP, ARMED, [0.0; 4]), false);
+        a.answer_motors(s.time_usec(), [HOVER; 4], false);
+    }
+    assert!(impostor.try_recv_step().is_none(), "the impostor is sent nothing");
+    let (c, state, t) = run.finish();
+    assert_eq!((c.steps, c.intruder, c.takeovers, c.stale), (50, 100, 0, 0));
+    assert_eq!(t, 50 * DT_US);
+    // The rotors got the peer's hover command: spun up from rest through the 20 ms lag.
+    assert!(state.rotor_thrust.iter().all(|&f| f > 5.0), "{:?}", state.rotor_thrust);
+}
+
+#[test]
+fn a_heartbeat_from_a_new_address_takes_over_once_the_peer_is_dead() {
+    let peer_timeout = Duration::from_millis(300);
+    let run = Running::start_with(&quiet(Scenario::sitl_default()), PATIENT, peer_timeout);
     let mut a = FakeAutopilot::new(run.addr);
     a.heartbeat(false);
     for _ in 0..3 {
@@ -342,8 +379,15 @@ fn a_heartbeat_from_a_new_address_takes_over_the_link() {
         a.answer_motors(s.time_usec(), [HOVER; 4], false);
     }
     let pending = a.recv_step();
-    // A restarted autopilot on another port: it gets the pending step at once.
+    // A restarted autopilot on another port, while the old one still counts as alive: ignored.
     let mut b = FakeAutopilot::new(run.addr);
+    b.set_timeout(Duration::from_millis(100));
+    b.heartbeat(false);
+    assert!(b.try_recv_step().is_none(), "no takeover while the peer is alive");
+    // The old autopilot goes silent; after the peer timeout b's next heartbeat takes over and
+    // gets the pending step at once.
+    std::thread::sleep(peer_timeout + Duration::from_millis(100));
+    b.set_timeout(Duration::from_secs(5));
     b.heartbeat(false);
     let s = b.recv_step();
     assert_eq!(s.datagrams, pending.datagrams);
@@ -352,7 +396,7 @@ fn a_heartbeat_from_a_new_address_takes_over_the_link() {
     b.answer_motors(s.time_usec(), [HOVER; 4], false);
     assert_eq!(b.recv_step().time_usec(), 4 * DT_US);
     let (c, _, _) = run.finish();
-    assert_eq!((c.steps, c.other), (4, 3));
+    assert_eq!((c.steps, c.intruder, c.takeovers), (4, 2, 1));
 }
 
 #[test]

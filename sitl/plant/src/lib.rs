@@ -3,6 +3,7 @@
 //! * [`dynamics`]: the rigid body of eqs (1)-(4) with linear drag (Table 1 defaults);
 //! * [`kinematics`]: the rotation J1 and the Euler-rate map J2 of eq (1);
 //! * [`rotors`]: the paper's ideal wrench, or quad-X rotors with first-order lag and limits;
+//! * [`battery`]: the flight battery (LiPo pack, internal resistance, current from rotor power);
 //! * [`disturbance`]: the time-varying disturbance w2(t) of the paper's scenarios;
 //! * [`scenario`]: vehicle, initial state, inertia schedule, disturbance, wind, actuator and seed,
 //!   from TOML;
@@ -16,6 +17,7 @@
 //! along +z. This crate takes the inertial frame as North-West-Up and the body frame as
 //! Forward-Left-Up; the `hil` crate converts to PX4's NED/FRD.
 
+pub mod battery;
 pub mod disturbance;
 pub mod dynamics;
 pub mod integrator;

@@ -119,6 +119,20 @@ impl Plant {
         self.actuator.rotors.thrust_setpoint(command).component_mul(&self.motor_efficiency)
     }
 
+    /// The thrust of each rotor (N, PX4 quad-X order) at the current state under `input`: the
+    /// lagged rotor thrusts of the rotor model, the saturated set points of motor commands on
+    /// the ideal plant, a quarter of the total thrust each for a wrench (at least 0). The
+    /// battery draws its power from these.
+    pub fn rotor_thrusts(&self, input: &ActuatorInput) -> Vector4<f64> {
+        match (self.actuator.model, input) {
+            (ActuatorModel::Rotors, _) => self.state.rotor_thrust,
+            (ActuatorModel::Ideal, ActuatorInput::Motors(cmd)) => self.thrust_setpoint(cmd),
+            (ActuatorModel::Ideal, ActuatorInput::Wrench { thrust, .. }) => {
+                Vector4::repeat(if thrust.is_finite() { thrust.max(0.0) / 4.0 } else { 0.0 })
+            }
+        }
+    }
+
     /// The attitude weights w1, w3 in force during the current step.
     pub fn weights(&self) -> &AttitudeWeights {
         &self.regimes[self.regime].2

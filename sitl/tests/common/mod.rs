@@ -18,6 +18,7 @@ pub struct Step {
     pub gps: Option<HIL_GPS_DATA>,
     pub state: Option<HIL_STATE_QUATERNION_DATA>,
     pub odometry: Option<ODOMETRY_DATA>,
+    pub battery: Option<BATTERY_STATUS_DATA>,
     pub sensor: HIL_SENSOR_DATA,
     /// Message ids in arrival order.
     pub order: Vec<u32>,
@@ -121,7 +122,7 @@ impl FakeAutopilot {
     pub fn try_recv_step(&self) -> Option<Step> {
         let mut buf = [0u8; 2048];
         let (mut datagrams, mut order) = (Vec::new(), Vec::new());
-        let (mut gps, mut state, mut odometry) = (None, None, None);
+        let (mut gps, mut state, mut odometry, mut battery) = (None, None, None, None);
         loop {
             let (n, _) = self.sock.recv_from(&mut buf).ok()?;
             datagrams.push(buf[..n].to_vec());
@@ -133,8 +134,9 @@ impl FakeAutopilot {
                     MavMessage::HIL_GPS(m) => gps = Some(m),
                     MavMessage::HIL_STATE_QUATERNION(m) => state = Some(m),
                     MavMessage::ODOMETRY(m) => odometry = Some(m),
+                    MavMessage::BATTERY_STATUS(m) => battery = Some(m),
                     MavMessage::HIL_SENSOR(sensor) => {
-                        return Some(Step { datagrams, gps, state, odometry, sensor, order })
+                        return Some(Step { datagrams, gps, state, odometry, battery, sensor, order })
                     }
                     other => panic!("unexpected message {other:?}"),
                 }
