@@ -1,5 +1,9 @@
 //! `autopilot sim`: the whole SITL from one command. The plant (`sitl` binary) is spawned as its
-//! own process; the autopilot runs in this one. Ctrl-C or SIGTERM stops both.
+//! own process; the autopilot runs in this one. Ctrl-C or SIGTERM stops both. The plant dies
+//! with this process however it ends (kill -9 included): on Linux it is started with a
+//! parent-death signal (SIGTERM, `prctl(PR_SET_PDEATHSIG)`), so an orphan never keeps the
+//! plant's port for the next `autopilot sim`; and the autopilot stops when its plant exits
+//! (`runtime::run`'s `plant_gone`).
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -18,6 +22,8 @@ pub struct PlantOptions {
     /// Pin the plant to this CPU and let it spin for the answer (the autopilot's lockstep
     /// thread is on another CPU).
     pub cpu: Option<usize>,
+    /// More arguments for the plant (`--sitl-arg`), after the ones above.
+    pub extra_args: Vec<String>,
 }
 
 /// The `sitl` binary next to this executable (cargo puts both in the same target directory).
@@ -158,11 +164,39 @@ pub fn spawn_plant(o: &PlantOptions) -> anyhow::Result<Child> {
     if let Some(cpu) = o.cpu {
         cmd.arg("--cpu").arg(cpu.to_string()).args(["--spin", "always"]);
     }
+    cmd.args(&o.extra_args);
     cmd.stdin(Stdio::null());
+    die_with_parent(&mut cmd);
     cmd.spawn().map_err(|e| {
         anyhow::anyhow!("starting the plant {}: {e} (build it with `cargo build --release`)", o.binary.display())
     })
 }
+
+/// Makes the child get SIGTERM when the thread that spawns it dies (Linux; the main thread
+/// of `autopilot sim`, which lives as long as the process). If this process died between
+/// the fork and the `prctl`, the child exits at once instead.
+#[cfg(target_os = "linux")]
+fn die_with_parent(cmd: &mut Command) {
+    use std::os::unix::process::CommandExt;
+    let parent = std::process::id();
+    // SAFETY: the closure runs between fork and exec and makes only async-signal-safe calls
+    // (prctl, getppid, _exit); it allocates nothing.
+    unsafe {
+        cmd.pre_exec(move || {
+            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            if u32::try_from(libc::getppid()).ok() != Some(parent) {
+                libc::_exit(1);
+            }
+            Ok(())
+        });
+    }
+}
+
+/// Elsewhere the plant outlives a killed autopilot (it stops with `--max-time`).
+#[cfg(not(target_os = "linux"))]
+fn die_with_parent(_cmd: &mut Command) {}
 
 /// Asks the plant to stop (SIGTERM) and waits up to two seconds before killing it.
 pub fn stop_plant(child: &mut Child) {

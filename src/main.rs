@@ -88,6 +88,10 @@ struct SimArgs {
     /// Never build the plant, even when `cargo run` finds it missing or stale.
     #[arg(long)]
     no_build: bool,
+    /// An argument for the plant, e.g. `--sitl-arg=--battery-start=0.2` (repeatable; see
+    /// `sitl --help`).
+    #[arg(long, value_name = "ARG", allow_hyphen_values = true)]
+    sitl_arg: Vec<String>,
 }
 
 /// `autopilot repro`'s options.
@@ -295,6 +299,7 @@ fn sim(vehicle: VehicleArgs, a: SimArgs) -> anyhow::Result<()> {
         log: a.plant_log,
         max_time: vehicle.max_time,
         cpu: split.map(|(_, plant)| plant),
+        extra_args: a.sitl_arg,
     })?;
     // Stops the plant however this scope is left (including a panic).
     let mut plant = launcher::PlantGuard(child);

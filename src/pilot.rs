@@ -6,6 +6,7 @@ use crate::control::cascade::Outer;
 use crate::control::mixer::Mixer;
 use crate::control::rate::{RateInput, RateLaw};
 use crate::control::{Cascade, CascadeOutput, CascadeState, Measurement, V3};
+use crate::flight::battery::{BatteryMonitor, BatteryReading, LowBatteryAction};
 use crate::flight::geofence::{Action as FenceAction, Fence, Zone};
 use crate::flight::mission::{Mission, Progress};
 use crate::flight::plan::Plan;
@@ -95,6 +96,13 @@ fn fence_limits(p: &ParamStore, fence: &mut Fence) {
     fence.action = FenceAction::from_param(p.get(Param::GF_ACTION) as i32);
 }
 
+/// The battery failsafe's thresholds and action from the parameters.
+fn battery_limits(p: &ParamStore, battery: &mut BatteryMonitor) {
+    battery.action = LowBatteryAction::from_param(p.get(Param::COM_LOW_BAT_ACT) as i32);
+    (battery.low, battery.critical, battery.emergency) =
+        (p.get(Param::BAT_LOW_THR), p.get(Param::BAT_CRIT_THR), p.get(Param::BAT_EMERGEN_THR));
+}
+
 fn mixer_of(p: &ParamStore) -> Mixer {
     Mixer {
         arm_length: p.get(Param::MIX_ARM_LEN),
@@ -107,6 +115,7 @@ impl Pilot {
     pub fn new(params: ParamStore, plan: Plan) -> Self {
         let mut flight = Flight::new(limits_of(&params));
         fence_limits(&params, &mut flight.fence);
+        battery_limits(&params, &mut flight.battery);
         Self {
             cascade: Cascade::new(control_config(&params)),
             mixer: mixer_of(&params),
@@ -196,6 +205,7 @@ impl Pilot {
             self.flight.limits.cruise_speed = cruise_speed;
         }
         fence_limits(&self.params, &mut self.flight.fence);
+        battery_limits(&self.params, &mut self.flight.battery);
         self.loops = loops_of(&self.params);
         let new_cascade = Cascade::new(config);
         if let (Some(state), Some(m), Some(o)) = (self.control.as_mut(), self.last_measurement, self.last_output) {
@@ -206,6 +216,16 @@ impl Pilot {
         }
         self.cascade = new_cascade;
         Ok(q)
+    }
+
+    /// The plant's battery reading (checked by the battery failsafe at the next step).
+    pub fn set_battery(&mut self, reading: BatteryReading) {
+        self.flight.battery.set_reading(reading);
+    }
+
+    /// The battery failsafe: reading, thresholds and level (telemetry).
+    pub fn battery(&self) -> &BatteryMonitor {
+        &self.flight.battery
     }
 
     /// The simulator restarted (its time went backwards): controllers start afresh, the flight

@@ -197,6 +197,9 @@ impl Vehicle {
     fn step(&mut self, time_usec: u64, max_time: Option<f64>) -> bool {
         self.sim_time_usec = time_usec;
         self.span.step(time_usec);
+        if let Some(b) = self.sim.take_battery() {
+            self.pilot.set_battery(crate::link::sim::battery_reading(&b));
+        }
         let cmd = match self.estimator.estimate(time_usec) {
             Some(m) => self.pilot.step(time_usec, &m),
             None => Actuation::Off,
@@ -253,9 +256,22 @@ impl Vehicle {
     }
 }
 
+/// Removes what a writer killed mid-save left beside the files this process writes (the
+/// parameter file and the plans; `fsutil`), before anything is read or written.
+fn remove_stale_saves(opts: &RunOptions) {
+    let plans = PlanFiles { dir: opts.plans_dir.clone(), instance: opts.instance };
+    let written = [opts.params_file.clone()].into_iter().chain(mission::TYPES.iter().map(|&k| plans.path(k)));
+    for path in written {
+        for stale in crate::fsutil::remove_stale_temporaries(&path) {
+            say(&format!("autopilot: removed {}, left by a writer stopped mid-save", stale.display()));
+        }
+    }
+}
+
 /// Runs until `stop` is set, `max_time` of simulated time has passed, or `plant_gone` says the
 /// plant process (when we started it) has exited.
 pub fn run(opts: RunOptions, stop: Arc<AtomicBool>, mut plant_gone: impl FnMut() -> bool) -> anyhow::Result<()> {
+    remove_stale_saves(&opts);
     let spin = if opts.lockstep_cpu.is_some() { SpinMode::Always } else { SpinMode::Auto };
     let mut sim =
         SimLink::connect(opts.plant, spin).map_err(|e| anyhow::anyhow!("the simulator link to {}: {e}", opts.plant))?;
@@ -302,8 +318,12 @@ pub fn run(opts: RunOptions, stop: Arc<AtomicBool>, mut plant_gone: impl FnMut()
                 }
             }
             SimEvent::Reset { time_usec } => {
-                let log =
-                    format!("simulator restarted (time {time_usec} us < {} us); resuming the flight", v.sim_time_usec);
+                // Only a new session back at time zero is a restart (`link::sim`): a late or
+                // duplicated step never gets here.
+                let log = format!(
+                    "simulator restarted (a new session at {time_usec} us after {} us); resuming the flight",
+                    v.sim_time_usec
+                );
                 v.event(MavSeverity::MAV_SEVERITY_WARNING, "Simulator restarted, resuming", &log);
                 v.pilot.simulator_reset();
                 v.estimator.reset();
@@ -341,10 +361,11 @@ pub fn run(opts: RunOptions, stop: Arc<AtomicBool>, mut plant_gone: impl FnMut()
     let c = v.sim.counters;
     let (received, malformed, sent, dropped) = v.io.counters.snapshot();
     tracing::info!(
-        "autopilot: stopped; steps {}, duplicate steps {}, malformed sim datagrams {}, foreign {}, simulator resets {}, \
-         GCS frames in {received}, malformed GCS datagrams {malformed}, frames out {sent}, dropped {dropped}",
+        "autopilot: stopped; steps {}, duplicate steps {}, stale steps {}, malformed sim datagrams {}, foreign {}, \
+         simulator resets {}, GCS frames in {received}, malformed GCS datagrams {malformed}, frames out {sent}, dropped {dropped}",
         c.steps,
         c.duplicates,
+        c.stale,
         c.malformed,
         c.foreign,
         c.resets

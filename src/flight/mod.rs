@@ -8,7 +8,8 @@
 //! (external set points, with a hold-then-land fallback when they stop) and mission
 //! ([`mission`], flown by [`legs`]). Ground stations and timed plans both drive it through
 //! [`Flight::apply`], one handler per [`Action`] ([`actions`]); refusals come back as text.
-//! The geofence ([`geofence`]) is checked on every update while flying. What the ground
+//! The geofence ([`geofence`]) is checked on every update while flying, the battery
+//! ([`battery`]) on every new reading. What the ground
 //! stations should hear of (mission progress, failsafes) is queued as [`Event`]s.
 //!
 //! Timeouts against a client's wall-clock cadence (offboard set points, sticks) are
@@ -16,6 +17,7 @@
 //! SITL does, so that a sped-up simulation does not see a healthy stream as lost.
 
 pub mod actions;
+pub mod battery;
 pub mod geofence;
 pub mod legs;
 pub mod mission;
@@ -288,6 +290,8 @@ pub struct Flight {
     fence_breached: bool,
     /// Rally points: return to launch goes to the nearest.
     pub rally: Vec<V3>,
+    /// The battery failsafe ([`battery`]).
+    pub battery: battery::BatteryMonitor,
     /// How a hold shows: [`Mode::Hold`], or [`Mode::Position`] when position mode asked for it.
     hold_as: Mode,
     /// Time the current climb or descent started, and its start height.
@@ -331,6 +335,7 @@ impl Flight {
             fence: geofence::Fence::default(),
             fence_breached: false,
             rally: Vec::new(),
+            battery: battery::BatteryMonitor::default(),
             hold_as: Mode::Hold,
             ramp: (0.0, 0.0),
             touchdown: None,
@@ -415,6 +420,7 @@ impl Flight {
         self.now = t;
         let command = self.advance(t, m);
         self.check_fence(m);
+        self.check_battery(m);
         self.last_update = t;
         command
     }

@@ -3,27 +3,47 @@
 //!
 //! The plant is the time master. Its step k ends with HIL_SENSOR (id 0), which triggers one
 //! control step, answered with HIL_ACTUATOR_CONTROLS stamped with the same `time_usec`. Every
-//! other message of the step goes to the state estimator. A repeated step (the plant resent it
-//! after a lost answer) is answered with the cached bytes without running the controller
-//! again, so lockstep stays deterministic. A step whose time goes backwards means the plant
-//! restarted.
+//! other message of the step goes to the state estimator (BATTERY_STATUS to [`SimLink::take_battery`]).
+//!
+//! What a step's time means, against the last step answered (time t_a):
+//!
+//! * after t_a: a new step, run and answered;
+//! * equal to t_a: the plant lost our answer and resent the step (or the network duplicated
+//!   it): answered again with the cached bytes, without running the controller, so lockstep
+//!   stays deterministic;
+//! * before t_a: a late, reordered or duplicated datagram of an old step. Counted as `stale`
+//!   and dropped with every message in it; it never moves the flight's clock;
+//! * a restart of the plant only when both hold: the time is back to about zero
+//!   (≤ [`RESTART_WINDOW_US`]) and the datagram opens a new session, i.e. the plant had been
+//!   silent for at least [`LOST_AFTER`]. A restarted plant cannot but be: it learns where we
+//!   are only from our HEARTBEATs, and those go out only to a plant silent for that long,
+//!   while a live plant resends its step every few tens of milliseconds. A stale datagram of
+//!   the first steps, however late, is therefore never taken for a restart.
+//!
+//! With `--split-datagrams` (one message per datagram) the messages that carry a time
+//! (HIL_STATE_QUATERNION, ODOMETRY, HIL_GPS) are dropped as stale by their own time.
 //!
 //! Until the plant talks, and whenever it falls silent, a HEARTBEAT goes to it every second
 //! of wall time: PX4 sends one first so that the simulator knows where to send.
 
 use crate::estimator::StateEstimator;
+use crate::flight::battery::BatteryReading;
 use hil::datagram::{encode_into, for_each_frame};
 use hil::transport::{LockstepSocket, Received, Spin, SpinMode, Waker};
 use hil::Actuation;
 use mavlink::dialects::common::{
-    MavAutopilot, MavMessage, MavModeFlag, MavState, MavType, HEARTBEAT_DATA, HIL_SENSOR_DATA,
+    MavAutopilot, MavMessage, MavModeFlag, MavState, MavType, BATTERY_STATUS_DATA, HEARTBEAT_DATA, HIL_SENSOR_DATA,
 };
 use mavlink::MavHeader;
 use std::net::SocketAddr;
 use std::time::{Duration, Instant};
 
-/// How long the plant may be silent before the link counts as lost.
+/// How long the plant may be silent before the link counts as lost (and the next datagram
+/// opens a new session).
 pub const LOST_AFTER: Duration = Duration::from_millis(500);
+/// A new session whose first step is at most this far into simulated time is a restarted
+/// plant, µs: a few steps at any lockstep rate (20 at 1 kHz, 5 at 250 Hz).
+pub const RESTART_WINDOW_US: u64 = 20_000;
 /// Heartbeats to a silent plant, wall time.
 const HEARTBEAT_EVERY: Duration = Duration::from_secs(1);
 /// A plant that steps faster than this (wall time between steps) is worth spinning for
@@ -37,7 +57,7 @@ const RX_BUFFER: usize = 4096;
 pub enum SimEvent {
     /// Run one control step for this time and answer it.
     Step { time_usec: u64 },
-    /// The plant's time went backwards: it restarted.
+    /// The plant restarted: a new session whose time is back to about zero (module docs).
     Reset { time_usec: u64 },
     /// Nothing heard from the plant for [`LOST_AFTER`].
     LinkLost,
@@ -49,11 +69,55 @@ pub enum SimEvent {
     Idle,
 }
 
+/// BATTERY_STATUS's markers: an unused cell (`voltages`), an unused extension cell, and
+/// "not measured" for the current, the consumed charge and energy and the remaining charge.
+const NO_CELL: u16 = u16::MAX;
+const NO_EXT_CELL: u16 = 0;
+const NOT_MEASURED: i32 = -1;
+/// The largest plausible pack voltage, V (a 14S pack is under 60 V).
+const MAX_VOLTAGE: f64 = 100.0;
+
+/// The flight layer's reading of a BATTERY_STATUS, every field range-checked: cell voltages
+/// summed over the cells in use (a total in cell 0 alone, as the dialect allows, is one
+/// "cell"), −1 fields are unknown, the remaining charge is clamped to 0..100 %.
+pub fn battery_reading(m: &BATTERY_STATUS_DATA) -> BatteryReading {
+    let cells: Vec<u16> = m
+        .voltages
+        .iter()
+        .copied()
+        .take_while(|&v| v != NO_CELL)
+        .chain(m.voltages_ext.iter().copied().take_while(|&v| v != NO_EXT_CELL))
+        .collect();
+    let volts = cells.iter().map(|&mv| f64::from(mv)).sum::<f64>() * 1e-3;
+    let known = |v: i32| (v != NOT_MEASURED).then_some(f64::from(v));
+    BatteryReading {
+        voltage: (!cells.is_empty() && volts <= MAX_VOLTAGE).then_some(volts),
+        cells: cells.len() as u8,
+        current: known(i32::from(m.current_battery)).map(|ca| ca * 0.01),
+        consumed_mah: known(m.current_consumed).filter(|&q| q >= 0.0),
+        consumed_joules: known(m.energy_consumed).filter(|&e| e >= 0.0).map(|hj| hj * 100.0),
+        remaining: known(i32::from(m.battery_remaining)).map(|p| p.clamp(0.0, 100.0) * 0.01),
+        time_remaining: (m.time_remaining > 0).then_some(f64::from(m.time_remaining)),
+    }
+}
+
+/// What a step's time means (module docs).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum StepKind {
+    New,
+    Repeat,
+    Stale,
+    Restart,
+}
+
 /// Counters of the link (malformed datagrams are counted and dropped).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct SimCounters {
     pub steps: u64,
+    /// Steps seen again (resent by the plant or duplicated on the way): answered from cache.
     pub duplicates: u64,
+    /// Datagrams (or, split, messages) of steps older than the last answered: dropped.
+    pub stale: u64,
     pub malformed: u64,
     pub foreign: u64,
     pub resets: u64,
@@ -71,6 +135,12 @@ pub struct SimLink {
     answered: Option<(u64, Vec<u8>)>,
     /// The last HIL_SENSOR (id 0): the plant's IMU, magnetometer and barometer.
     sensor: Option<HIL_SENSOR_DATA>,
+    /// The last BATTERY_STATUS not yet taken.
+    battery: Option<BATTERY_STATUS_DATA>,
+    /// The messages of the datagram being read, held until its step is classified.
+    frames: Vec<MavMessage>,
+    /// The plant was silent for [`LOST_AFTER`]: the next step may be a restart.
+    new_session: bool,
     last_rx: Option<Instant>,
     last_heartbeat: Option<Instant>,
     last_step: Option<Instant>,
@@ -94,6 +164,9 @@ impl SimLink {
             sequence: 0,
             answered: None,
             sensor: None,
+            battery: None,
+            frames: Vec::with_capacity(8),
+            new_session: true,
             last_rx: None,
             last_heartbeat: None,
             last_step: None,
@@ -166,14 +239,23 @@ impl SimLink {
             self.counters.foreign += 1;
             return SimEvent::Idle;
         }
-        let received_at = Instant::now();
+        self.on_datagram(n, Instant::now(), estimator)
+    }
+
+    /// Datagram `rx[..n]` from the plant, received at `received_at`.
+    fn on_datagram(&mut self, n: usize, received_at: Instant, estimator: &mut dyn StateEstimator) -> SimEvent {
+        if self.last_rx.is_none_or(|t| received_at.saturating_duration_since(t) >= LOST_AFTER) {
+            self.new_session = true;
+        }
         self.last_rx = Some(received_at);
         let mut sensor = None;
+        let frames = &mut self.frames;
+        frames.clear();
         let tally = for_each_frame(
             &self.rx[..n],
             |_, msg| match msg {
                 MavMessage::HIL_SENSOR(s) if s.id == 0 => sensor = Some(s),
-                other => estimator.observe(other),
+                other => frames.push(other),
             },
             |_| {},
         );
@@ -182,40 +264,97 @@ impl SimLink {
             return SimEvent::Idle;
         }
         let regained = std::mem::take(&mut self.lost);
-        let mut event = if regained { SimEvent::LinkRegained } else { SimEvent::Idle };
-        if let Some(s) = sensor {
-            let time_usec = s.time_usec;
-            self.sensor = Some(s);
-            event = self.on_sensor(time_usec, received_at, event);
-        }
-        event
-    }
-
-    fn on_sensor(&mut self, time_usec: u64, received_at: Instant, pending: SimEvent) -> SimEvent {
-        match &self.answered {
-            Some((t, bytes)) if *t == time_usec => {
-                // The plant lost our answer and resent the step: answer again, identically.
+        let pending = if regained { SimEvent::LinkRegained } else { SimEvent::Idle };
+        let Some(s) = sensor else {
+            // Split datagrams: each message stands alone and is judged by its own time.
+            self.observe_fresh(estimator);
+            return pending;
+        };
+        match self.classify(s.time_usec) {
+            StepKind::New => {
+                self.new_session = false;
+                self.observe_all(estimator);
+                let time_usec = s.time_usec;
+                self.sensor = Some(s);
+                self.measure_interval(received_at);
+                SimEvent::Step { time_usec }
+            }
+            StepKind::Repeat => {
                 self.counters.duplicates += 1;
-                if self.socket.send(bytes).is_err() {
-                    self.counters.send_errors += 1;
+                if let Some((_, bytes)) = &self.answered {
+                    if self.socket.send(bytes).is_err() {
+                        self.counters.send_errors += 1;
+                    }
                 }
                 pending
             }
-            Some((t, _)) if time_usec < *t => {
+            StepKind::Stale => {
+                self.counters.stale += 1;
+                pending
+            }
+            StepKind::Restart => {
+                self.new_session = false;
                 self.counters.resets += 1;
                 self.answered = None;
-                SimEvent::Reset { time_usec }
-            }
-            _ => {
-                if let Some(prev) = self.last_step {
-                    let us = (received_at - prev).as_secs_f64() * 1e6;
-                    self.step_interval_us =
-                        if self.step_interval_us.is_finite() { 0.9 * self.step_interval_us + 0.1 * us } else { us };
-                }
-                self.last_step = Some(received_at);
-                SimEvent::Step { time_usec }
+                SimEvent::Reset { time_usec: s.time_usec }
             }
         }
+    }
+
+    /// What a step at `time_usec` is (module docs).
+    fn classify(&self, time_usec: u64) -> StepKind {
+        match &self.answered {
+            None => StepKind::New,
+            Some((t, _)) if time_usec > *t => StepKind::New,
+            Some((t, _)) if time_usec == *t => StepKind::Repeat,
+            Some(_) if time_usec <= RESTART_WINDOW_US && self.new_session => StepKind::Restart,
+            Some(_) => StepKind::Stale,
+        }
+    }
+
+    /// Hands the held messages of a new step on.
+    fn observe_all(&mut self, estimator: &mut dyn StateEstimator) {
+        for msg in self.frames.drain(..) {
+            match msg {
+                MavMessage::BATTERY_STATUS(b) => self.battery = Some(b),
+                other => estimator.observe(other),
+            }
+        }
+    }
+
+    /// Hands on the held messages that are not older than the last answered step (split
+    /// datagrams); the others are counted as stale.
+    fn observe_fresh(&mut self, estimator: &mut dyn StateEstimator) {
+        let answered = self.answered.as_ref().map(|(t, _)| *t);
+        for msg in self.frames.drain(..) {
+            let time = match &msg {
+                MavMessage::HIL_STATE_QUATERNION(m) => Some(m.time_usec),
+                MavMessage::ODOMETRY(m) => Some(m.time_usec),
+                MavMessage::HIL_GPS(m) => Some(m.time_usec),
+                _ => None,
+            };
+            if let (Some(t), Some(a)) = (time, answered) {
+                // The restarted plant's first messages are dropped too: its step is not
+                // answered before it is resent, after the reset.
+                if t <= a {
+                    self.counters.stale += 1;
+                    continue;
+                }
+            }
+            match msg {
+                MavMessage::BATTERY_STATUS(b) => self.battery = Some(b),
+                other => estimator.observe(other),
+            }
+        }
+    }
+
+    fn measure_interval(&mut self, received_at: Instant) {
+        if let Some(prev) = self.last_step {
+            let us = (received_at - prev).as_secs_f64() * 1e6;
+            self.step_interval_us =
+                if self.step_interval_us.is_finite() { 0.9 * self.step_interval_us + 0.1 * us } else { us };
+        }
+        self.last_step = Some(received_at);
     }
 
     /// Answers step `time_usec`.
@@ -228,6 +367,11 @@ impl SimLink {
         self.answered = Some((time_usec, cached));
     }
 
+    /// The plant's last BATTERY_STATUS since the last call, if one arrived.
+    pub fn take_battery(&mut self) -> Option<BATTERY_STATUS_DATA> {
+        self.battery.take()
+    }
+
     /// The plant's last HIL_SENSOR sample (id 0), if one arrived.
     pub fn sensor(&self) -> Option<&HIL_SENSOR_DATA> {
         self.sensor.as_ref()
@@ -236,5 +380,143 @@ impl SimLink {
     /// True while the plant is silent.
     pub fn is_lost(&self) -> bool {
         self.lost || self.last_rx.is_none()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::estimator::ground_truth::GroundTruth;
+    use hil::datagram::append;
+    use hil::geo::Home;
+    use mavlink::dialects::common::ODOMETRY_DATA;
+    use std::net::UdpSocket;
+
+    /// A link to a plant socket of our own; datagrams are fed to it by hand.
+    struct Rig {
+        link: SimLink,
+        plant: UdpSocket,
+        estimator: GroundTruth,
+        t0: Instant,
+    }
+
+    impl Rig {
+        fn new() -> Self {
+            let plant = UdpSocket::bind("127.0.0.1:0").unwrap();
+            plant.set_read_timeout(Some(Duration::from_secs(2))).unwrap();
+            let link = SimLink::connect(plant.local_addr().unwrap(), SpinMode::Never).unwrap();
+            Self { link, plant, estimator: GroundTruth::new(Home::default()), t0: Instant::now() }
+        }
+
+        /// Step `time_usec` (ODOMETRY at x = time in ms, then HIL_SENSOR) arriving at `at_ms`.
+        fn step(&mut self, time_usec: u64, at_ms: u64) -> SimEvent {
+            let mut bytes = Vec::new();
+            let h = MavHeader { system_id: 1, component_id: 51, sequence: 0 };
+            let odometry = ODOMETRY_DATA { time_usec, x: time_usec as f32 * 1e-3, ..Default::default() };
+            append(&mut bytes, h, &MavMessage::ODOMETRY(odometry));
+            append(&mut bytes, h, &MavMessage::HIL_SENSOR(HIL_SENSOR_DATA { time_usec, ..Default::default() }));
+            self.link.rx[..bytes.len()].copy_from_slice(&bytes);
+            let at = self.t0 + Duration::from_millis(at_ms);
+            self.link.on_datagram(bytes.len(), at, &mut self.estimator)
+        }
+
+        /// Runs step `time_usec` at `at_ms` and answers it if it is one to run.
+        fn run(&mut self, time_usec: u64, at_ms: u64) -> SimEvent {
+            let e = self.step(time_usec, at_ms);
+            if let SimEvent::Step { time_usec } = e {
+                self.link.answer(time_usec, &Actuation::Off);
+            }
+            e
+        }
+
+        /// x of the estimator's state at `time_usec`.
+        fn x(&self, time_usec: u64) -> f64 {
+            self.estimator.estimate(time_usec).unwrap().position.x
+        }
+    }
+
+    #[test]
+    fn late_and_duplicated_steps_are_stale_never_a_restart() {
+        let mut r = Rig::new();
+        for k in 0..50 {
+            assert_eq!(r.run(k * 1000, k), SimEvent::Step { time_usec: k * 1000 });
+        }
+        // A duplicate of step 49: answered again from cache, not run.
+        assert_eq!(r.run(49_000, 50), SimEvent::Idle);
+        let mut buf = [0u8; 512];
+        let n = r.plant.recv(&mut buf).unwrap();
+        assert!(n > 0);
+        // Steps of the start arriving 100 ms late, and an old step: stale, dropped with their
+        // messages.
+        for old in [0, 1000, 5000, 30_000] {
+            assert_eq!(r.run(old, 150), SimEvent::Idle);
+        }
+        assert!((r.x(49_000) - 49.0).abs() < 1e-4, "the estimator kept the newest state");
+        assert_eq!(r.link.counters.stale, 4);
+        assert_eq!(r.link.counters.duplicates, 1);
+        assert_eq!(r.link.counters.resets, 0);
+        assert_eq!(r.run(50_000, 151), SimEvent::Step { time_usec: 50_000 });
+        assert_eq!(r.link.counters.steps, 51);
+    }
+
+    #[test]
+    fn a_restart_is_a_new_session_back_at_time_zero() {
+        let mut r = Rig::new();
+        for k in 0..100 {
+            r.run(k * 1000, k);
+        }
+        // After a silence of LOST_AFTER a step back, but not to about zero, is still stale
+        // (a datagram held up somewhere), and a step back at 0 is the restarted plant.
+        let silent = 99 + LOST_AFTER.as_millis() as u64;
+        assert_eq!(r.run(30_000, silent), SimEvent::Idle);
+        assert_eq!(r.run(0, silent + 1), SimEvent::Reset { time_usec: 0 });
+        // Its resend is the first step of the new session.
+        assert_eq!(r.run(0, silent + 50), SimEvent::Step { time_usec: 0 });
+        assert!(r.x(0).abs() < 1e-9);
+        assert_eq!(r.run(1000, silent + 51), SimEvent::Step { time_usec: 1000 });
+        assert_eq!((r.link.counters.resets, r.link.counters.stale), (1, 1));
+        // Nor is a step back near zero without the silence.
+        let mut r = Rig::new();
+        for k in 0..100 {
+            r.run(k * 1000, k);
+        }
+        assert_eq!(r.run(0, 100), SimEvent::Idle);
+        assert_eq!((r.link.counters.resets, r.link.counters.stale), (0, 1));
+    }
+
+    #[test]
+    fn battery_status_is_read_with_every_field_checked() {
+        let mut voltages = [u16::MAX; 10];
+        voltages[..4].fill(3900);
+        let mut m = BATTERY_STATUS_DATA {
+            voltages,
+            current_battery: 1712,
+            current_consumed: 1234,
+            energy_consumed: 680,
+            battery_remaining: 42,
+            time_remaining: 600,
+            ..Default::default()
+        };
+        let r = battery_reading(&m);
+        assert_eq!(r.cells, 4);
+        assert!((r.voltage.unwrap() - 15.6).abs() < 1e-9);
+        assert!((r.current.unwrap() - 17.12).abs() < 1e-9);
+        assert_eq!((r.consumed_mah, r.consumed_joules), (Some(1234.0), Some(68_000.0)));
+        assert_eq!((r.remaining, r.time_remaining), (Some(0.42), Some(600.0)));
+        // Unknown fields, an absurd remaining charge, no cells.
+        m.voltages = [u16::MAX; 10];
+        (m.current_battery, m.current_consumed, m.energy_consumed, m.battery_remaining) = (-1, -1, -1, 127);
+        m.time_remaining = 0;
+        let r = battery_reading(&m);
+        assert_eq!((r.voltage, r.current, r.consumed_mah, r.consumed_joules), (None, None, None, None));
+        assert_eq!((r.remaining, r.time_remaining), (Some(1.0), None));
+        m.battery_remaining = -1;
+        assert_eq!(battery_reading(&m).remaining, None);
+        // A 12S pack spills into the extension.
+        m.voltages = [4000; 10];
+        m.voltages_ext = [4000, 4000, 0, 0];
+        let r = battery_reading(&m);
+        assert_eq!(r.cells, 12);
+        assert!((r.voltage.unwrap() - 48.0).abs() < 1e-9);
     }
 }

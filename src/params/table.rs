@@ -155,4 +155,9 @@ parameters! {
     COM_RC_LOSS_T: Real32, 0.5, 0.0, 35.0, "s", "Sticks older than this (wall time, scaled by the speed factor) count as lost: hold";
     COM_FAIL_ACT_T: Real32, 5.0, 0.0, 25.0, "s", "After losing the sticks: hold this long, then take NAV_RC_ACT";
     NAV_RC_ACT: Int32, 2.0, 0.0, 3.0, "", "Stick loss: 0 keep holding, 1 hold, 2 return, 3 land";
+    // Battery failsafe (issue 9), PX4's names, defaults and ranges.
+    COM_LOW_BAT_ACT: Int32, 0.0, 0.0, 3.0, "", "Battery failsafe: 0 warning, 1 return at critical, 2 land at critical, 3 return at critical and land at emergency";
+    BAT_LOW_THR: Real32, 0.15, 0.12, 0.5, "", "Low battery level, fraction of the capacity left: warning";
+    BAT_CRIT_THR: Real32, 0.07, 0.05, 0.25, "", "Critical battery level, fraction left: COM_LOW_BAT_ACT acts";
+    BAT_EMERGEN_THR: Real32, 0.05, 0.03, 0.1, "", "Emergency battery level, fraction left: land (COM_LOW_BAT_ACT 2, 3)";
 }

@@ -10,19 +10,20 @@
 
 use super::super::personality::Personality;
 use crate::control::Measurement;
+use crate::flight::battery::{BatteryMonitor, Level};
 use crate::flight::Mode;
 use crate::params::Param;
 use crate::pilot::Pilot;
 use hil::frames::{flip_yz, quaternion_ned_frd};
 use hil::geo::{Home, LocalTangentPlane};
 use mavlink::dialects::common::{
-    GpsFixType, HighresImuUpdatedFlags, HilSensorUpdatedFlags, MavBatteryFunction, MavBatteryType, MavLandedState,
-    MavMessage, MavModeFlag, MavProtocolCapability, MavState, MavSysStatusSensor, MavSysStatusSensorExtended, MavType,
-    MavVtolState, ALTITUDE_DATA, ATTITUDE_DATA, ATTITUDE_QUATERNION_DATA, AUTOPILOT_VERSION_DATA, BATTERY_STATUS_DATA,
-    DEBUG_VECT_DATA, EXTENDED_SYS_STATE_DATA, GLOBAL_POSITION_INT_DATA, GPS_GLOBAL_ORIGIN_DATA, GPS_RAW_INT_DATA,
-    HEARTBEAT_DATA, HIGHRES_IMU_DATA, HIL_SENSOR_DATA, HOME_POSITION_DATA, LOCAL_POSITION_NED_DATA,
-    NAMED_VALUE_FLOAT_DATA, PROTOCOL_VERSION_DATA, SCALED_PRESSURE_DATA, SYSTEM_TIME_DATA, SYS_STATUS_DATA,
-    VFR_HUD_DATA,
+    GpsFixType, HighresImuUpdatedFlags, HilSensorUpdatedFlags, MavBatteryChargeState, MavBatteryFault,
+    MavBatteryFunction, MavBatteryMode, MavBatteryType, MavLandedState, MavMessage, MavModeFlag, MavProtocolCapability,
+    MavState, MavSysStatusSensor, MavSysStatusSensorExtended, MavType, MavVtolState, ALTITUDE_DATA, ATTITUDE_DATA,
+    ATTITUDE_QUATERNION_DATA, AUTOPILOT_VERSION_DATA, BATTERY_STATUS_DATA, DEBUG_VECT_DATA, EXTENDED_SYS_STATE_DATA,
+    GLOBAL_POSITION_INT_DATA, GPS_GLOBAL_ORIGIN_DATA, GPS_RAW_INT_DATA, HEARTBEAT_DATA, HIGHRES_IMU_DATA,
+    HIL_SENSOR_DATA, HOME_POSITION_DATA, LOCAL_POSITION_NED_DATA, NAMED_VALUE_FLOAT_DATA, PROTOCOL_VERSION_DATA,
+    SCALED_PRESSURE_DATA, SYSTEM_TIME_DATA, SYS_STATUS_DATA, VFR_HUD_DATA,
 };
 use mavlink::MessageData;
 
@@ -82,7 +83,7 @@ pub fn build(id: u32, v: &View) -> Option<MavMessage> {
         VFR_HUD_DATA::ID => vfr_hud(v),
         EXTENDED_SYS_STATE_DATA::ID => Some(extended_sys_state(v.pilot)),
         HOME_POSITION_DATA::ID => Some(home_position(v)),
-        BATTERY_STATUS_DATA::ID => Some(battery_status()),
+        BATTERY_STATUS_DATA::ID => Some(battery_status(v.pilot.battery())),
         DEBUG_VECT_DATA::ID => rate_setpoint(v),
         NAMED_VALUE_FLOAT_DATA::ID => inertia_estimate(v),
         AUTOPILOT_VERSION_DATA::ID => Some(autopilot_version(v.personality)),
@@ -93,6 +94,17 @@ pub fn build(id: u32, v: &View) -> Option<MavMessage> {
         SCALED_PRESSURE_DATA::ID => scaled_pressure(v),
         ALTITUDE_DATA::ID => altitude(v),
         _ => None,
+    }
+}
+
+/// HEARTBEAT.system_status: EMERGENCY / CRITICAL at those battery levels, else ACTIVE when
+/// armed and STANDBY when not.
+fn system_status(pilot: &Pilot) -> MavState {
+    match pilot.battery().level() {
+        Level::Emergency => MavState::MAV_STATE_EMERGENCY,
+        Level::Critical => MavState::MAV_STATE_CRITICAL,
+        Level::Ok | Level::Low if pilot.armed() => MavState::MAV_STATE_ACTIVE,
+        Level::Ok | Level::Low => MavState::MAV_STATE_STANDBY,
     }
 }
 
@@ -108,13 +120,15 @@ pub fn heartbeat(pilot: &Pilot, personality: Personality) -> MavMessage {
         mavtype: MavType::MAV_TYPE_QUADROTOR,
         autopilot: personality.autopilot(),
         base_mode: base,
-        system_status: if armed { MavState::MAV_STATE_ACTIVE } else { MavState::MAV_STATE_STANDBY },
+        system_status: system_status(pilot),
         mavlink_version: MAVLINK_VERSION,
     })
 }
 
 /// SYS_STATUS: what this vehicle has. Sensors: gyro, accelerometer, magnetometer and barometer
-/// (the plant's HIL_SENSOR), GPS (HIL_GPS), the simulated battery; controllers: the rate,
+/// (the plant's HIL_SENSOR), GPS (HIL_GPS), the simulated battery (healthy until its level is
+/// critical; voltage, current and remaining charge from the plant's BATTERY_STATUS, unknown
+/// until one arrives); controllers: the rate,
 /// attitude and position loops, the motor outputs, the attitude and position estimate (AHRS);
 /// and the pre-arm check. The extended bitmap (recovery system and the like) stays empty: no
 /// such system exists. A sensor is healthy once its data arrives (the IMU, magnetometer and
@@ -133,6 +147,10 @@ fn sys_status(v: &View) -> MavMessage {
         | S::MAV_SYS_STATUS_SENSOR_BATTERY;
     let mut sensors = hil_sensor | with_state | always;
     let mut health = always;
+    let battery = v.pilot.battery();
+    if battery.level() >= Level::Critical {
+        health -= S::MAV_SYS_STATUS_SENSOR_BATTERY;
+    }
     if v.sensors.is_some() {
         health |= hil_sensor;
     }
@@ -152,9 +170,9 @@ fn sys_status(v: &View) -> MavMessage {
         onboard_control_sensors_enabled: sensors,
         onboard_control_sensors_health: health,
         load: 100,
-        voltage_battery: 16_200,
-        current_battery: -1,
-        battery_remaining: 100,
+        voltage_battery: battery_mv(battery),
+        current_battery: battery_ca(battery),
+        battery_remaining: battery_percent(battery),
         // Explicitly empty: the dialect's default of this bitmap is RECOVERY_SYSTEM.
         onboard_control_sensors_present_extended: MavSysStatusSensorExtended::empty(),
         onboard_control_sensors_enabled_extended: MavSysStatusSensorExtended::empty(),
@@ -299,24 +317,71 @@ fn home_position(v: &View) -> MavMessage {
     })
 }
 
-/// A full 4S battery (the plant has no battery model).
-fn battery_status() -> MavMessage {
-    /// Cell voltage, mV, and the "no such cell" marker.
-    const CELL_MV: u16 = 4050;
+/// The battery voltage, mV (UINT16_MAX: unknown).
+fn battery_mv(b: &BatteryMonitor) -> u16 {
+    b.reading()
+        .and_then(|r| r.voltage)
+        .map_or(u16::MAX, |v| (v * 1e3).round().clamp(0.0, f64::from(u16::MAX - 1)) as u16)
+}
+
+/// The battery current, cA (−1: unknown).
+fn battery_ca(b: &BatteryMonitor) -> i16 {
+    b.reading().and_then(|r| r.current).map_or(-1, |a| (a * 100.0).round().clamp(0.0, f64::from(i16::MAX)) as i16)
+}
+
+/// The remaining charge, whole per cent (−1: unknown).
+fn battery_percent(b: &BatteryMonitor) -> i8 {
+    b.reading().and_then(|r| r.remaining).map_or(-1, |f| (f * 100.0).floor().clamp(0.0, 100.0) as i8)
+}
+
+/// BATTERY_STATUS.charge_state of the battery failsafe's level (UNDEFINED without a reading).
+fn charge_state(b: &BatteryMonitor) -> MavBatteryChargeState {
+    use MavBatteryChargeState as C;
+    match (b.reading().and_then(|r| r.remaining), b.level()) {
+        (None, _) => C::MAV_BATTERY_CHARGE_STATE_UNDEFINED,
+        (Some(_), Level::Ok) => C::MAV_BATTERY_CHARGE_STATE_OK,
+        (Some(_), Level::Low) => C::MAV_BATTERY_CHARGE_STATE_LOW,
+        (Some(_), Level::Critical) => C::MAV_BATTERY_CHARGE_STATE_CRITICAL,
+        (Some(_), Level::Emergency) => C::MAV_BATTERY_CHARGE_STATE_EMERGENCY,
+    }
+}
+
+/// The plant's battery as the vehicle sees it: cell voltages (the pack voltage spread evenly
+/// over its cells; a pack of unknown cell count in cell 0), current, consumed charge and
+/// energy, remaining charge and time, and the failsafe's charge state. Unknown values are the
+/// dialect's markers (UINT16_MAX cells, −1).
+fn battery_status(b: &BatteryMonitor) -> MavMessage {
     const NO_CELL: u16 = u16::MAX;
-    let mut voltages = [NO_CELL; 10];
-    voltages[..4].fill(CELL_MV);
+    const MAIN_CELLS: usize = 10;
+    let mut voltages = [NO_CELL; MAIN_CELLS];
+    let mut voltages_ext = [0u16; 4];
+    let reading = b.reading().copied().unwrap_or_default();
+    if let Some(volts) = reading.voltage {
+        let cells = usize::from(reading.cells.max(1)).min(MAIN_CELLS + voltages_ext.len());
+        let cell_mv = (volts / cells as f64 * 1e3).round().clamp(0.0, f64::from(NO_CELL - 1)) as u16;
+        for i in 0..cells {
+            match voltages.get_mut(i) {
+                Some(v) => *v = cell_mv,
+                None => voltages_ext[i - MAIN_CELLS] = cell_mv,
+            }
+        }
+    }
+    let whole = |v: Option<f64>| v.map_or(-1, |x| x.round().clamp(0.0, f64::from(i32::MAX)) as i32);
     MavMessage::BATTERY_STATUS(BATTERY_STATUS_DATA {
         id: 0,
         battery_function: MavBatteryFunction::MAV_BATTERY_FUNCTION_ALL,
         mavtype: MavBatteryType::MAV_BATTERY_TYPE_LIPO,
         temperature: i16::MAX,
         voltages,
-        current_battery: -1,
-        current_consumed: -1,
-        energy_consumed: -1,
-        battery_remaining: 100,
-        ..Default::default()
+        current_battery: battery_ca(b),
+        current_consumed: whole(reading.consumed_mah),
+        energy_consumed: whole(reading.consumed_joules.map(|j| j / 100.0)),
+        battery_remaining: battery_percent(b),
+        time_remaining: reading.time_remaining.map_or(0, |s| s.round().clamp(0.0, f64::from(i32::MAX)) as i32),
+        charge_state: charge_state(b),
+        voltages_ext,
+        mode: MavBatteryMode::MAV_BATTERY_MODE_UNKNOWN,
+        fault_bitmask: MavBatteryFault::empty(),
     })
 }
 
