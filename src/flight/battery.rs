@@ -20,6 +20,9 @@ use crate::control::Measurement;
 
 /// A charge this far above the low threshold is a fresh battery: the latched level clears.
 pub const RECHARGED_MARGIN: f64 = 0.1;
+/// "Below a threshold" means below it by more than this: the thresholds are REAL32
+/// parameters (0.07 is 0.07000000030 as a float), the charge often whole per cent.
+pub const THRESHOLD_EPS: f64 = 1e-6;
 
 /// What the battery reports (the plant's BATTERY_STATUS, range-checked by the link).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -125,11 +128,12 @@ impl BatteryMonitor {
 
     /// The level of a remaining charge (fraction) by the thresholds.
     pub fn level_of(&self, remaining: f64) -> Level {
-        if remaining < self.emergency {
+        let below = |threshold: f64| remaining < threshold - THRESHOLD_EPS;
+        if below(self.emergency) {
             Level::Emergency
-        } else if remaining < self.critical {
+        } else if below(self.critical) {
             Level::Critical
-        } else if remaining < self.low {
+        } else if below(self.low) {
             Level::Low
         } else {
             Level::Ok
@@ -312,6 +316,15 @@ mod tests {
         f.update(1.0, &at(10.0));
         assert!(notices(&mut f).is_empty());
         assert_eq!(f.battery.level(), Level::Ok);
+    }
+
+    #[test]
+    fn a_charge_at_a_float_threshold_is_not_below_it() {
+        let m = BatteryMonitor { low: f64::from(0.15f32), critical: f64::from(0.07f32), ..Default::default() };
+        assert_eq!(m.level_of(0.15), Level::Ok);
+        assert_eq!(m.level_of(0.14), Level::Low);
+        assert_eq!(m.level_of(0.07), Level::Low);
+        assert_eq!(m.level_of(0.069), Level::Critical);
     }
 
     #[test]
