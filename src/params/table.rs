@@ -164,4 +164,9 @@ parameters! {
     SYSID_MYGCS: Int32, 255.0, 1.0, 255.0, "", "The ground station's system id allowed to command when SYSID_ENFORCE is 1";
     SYSID_MYGCS_2: Int32, 0.0, 0.0, 255.0, "", "A second allowed ground-station system id (0 = none)";
     SYSID_MYGCS_3: Int32, 0.0, 0.0, 255.0, "", "A third allowed ground-station system id (0 = none)";
+    // Battery failsafe (issue 9), PX4's names, defaults and ranges.
+    COM_LOW_BAT_ACT: Int32, 0.0, 0.0, 3.0, "", "Battery failsafe: 0 warning, 1 return at critical, 2 land at critical, 3 return at critical and land at emergency";
+    BAT_LOW_THR: Real32, 0.15, 0.12, 0.5, "", "Low battery level, fraction of the capacity left: warning";
+    BAT_CRIT_THR: Real32, 0.07, 0.05, 0.25, "", "Critical battery level, fraction left: COM_LOW_BAT_ACT acts";
+    BAT_EMERGEN_THR: Real32, 0.05, 0.03, 0.1, "", "Emergency battery level, fraction left: land (COM_LOW_BAT_ACT 2, 3)";
 }
