@@ -273,6 +273,20 @@ impl Vehicle {
         }
     }
 
+    /// The plant started a new session back at time zero (`link::sim`: a late or duplicated
+    /// step never gets here): the flight goes on from where it is.
+    fn simulator_restarted(&mut self, time_usec: u64) {
+        let log = format!(
+            "simulator restarted (a new session at {time_usec} us after {} us); resuming the flight",
+            self.sim_time_usec
+        );
+        self.event(MavSeverity::MAV_SEVERITY_WARNING, "Simulator restarted, resuming", &log);
+        self.pilot.simulator_reset();
+        self.estimator.reset();
+        self.ground.telemetry.rebase();
+        self.sim_time_usec = 0;
+    }
+
     fn flush(&mut self, now: bool) {
         self.pending.flush(&self.io, &mut self.ground, &mut self.pilot, now);
     }
@@ -340,19 +354,7 @@ pub fn run(opts: RunOptions, stop: Arc<AtomicBool>, mut plant_gone: impl FnMut()
                     break;
                 }
             }
-            SimEvent::Reset { time_usec } => {
-                // Only a new session back at time zero is a restart (`link::sim`): a late or
-                // duplicated step never gets here.
-                let log = format!(
-                    "simulator restarted (a new session at {time_usec} us after {} us); resuming the flight",
-                    v.sim_time_usec
-                );
-                v.event(MavSeverity::MAV_SEVERITY_WARNING, "Simulator restarted, resuming", &log);
-                v.pilot.simulator_reset();
-                v.estimator.reset();
-                v.ground.telemetry.rebase();
-                v.sim_time_usec = 0;
-            }
+            SimEvent::Reset { time_usec } => v.simulator_restarted(time_usec),
             SimEvent::LinkLost => {
                 let log = format!("lost link to the simulator at t = {:.3} s", v.sim_time_usec as f64 * 1e-6);
                 v.event(MavSeverity::MAV_SEVERITY_CRITICAL, "Simulator link lost", &log);

@@ -169,10 +169,12 @@ fn bad_parameters_commands_and_set_points_are_refused() {
     take_off_then_in_flight_refusals(&mut g);
     set_point_refusals(&mut g);
 
-    // Saving the parameters writes the file (atomically).
-    assert_eq!(g.command(MAV_CMD_PREFLIGHT_STORAGE, [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]), MAV_RESULT_ACCEPTED);
-    let saved = std::fs::read_to_string(dir.join("saved.params")).unwrap();
-    assert!(saved.contains("RATE_CTRL\t2\t6"), "saved file holds the set value");
+    // In flight the parameter file is not touched (PX4: TEMPORARILY_REJECTED while armed).
+    assert_eq!(
+        g.command(MAV_CMD_PREFLIGHT_STORAGE, [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
+        MAV_RESULT_TEMPORARILY_REJECTED
+    );
+    assert!(!dir.join("saved.params").exists(), "nothing saved in flight");
 }
 
 fn has(texts: &[String], s: &str) -> bool {

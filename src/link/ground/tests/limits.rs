@@ -109,7 +109,7 @@ fn refusal_texts_go_only_to_the_client_that_asked_and_a_flood_is_thinned() {
     let mut texts_sent = 0;
     let mut acks_sent = 0;
     for _ in 0..100 {
-        // A hundred bad commands within 10 ms of each other.
+        // A hundred bad commands within 10 ms.
         rig.gs.clock += std::time::Duration::from_micros(100);
         let msg = long_msg(CHANGE_SPEED, [1.0, 1e38, -1.0, 0.0, 0.0, 0.0, 0.0], (1, 1));
         let out = rig.gs.handle(&mut rig.pilot, Incoming::message(flooder, header(), msg));
@@ -126,8 +126,9 @@ fn refusal_texts_go_only_to_the_client_that_asked_and_a_flood_is_thinned() {
         }
     }
     assert_eq!(acks_sent, 100, "every request keeps its ack");
-    assert_eq!(texts_sent, super::super::refusals::TEXTS_PER_SECOND);
-    assert_eq!(rig.gs.refusal_texts.suppressed, 95);
+    // The burst, and what 10 ms at TEXTS_PER_SECOND adds (nothing whole).
+    assert_eq!(texts_sent, super::super::refusals::BURST as usize);
+    assert_eq!(rig.gs.refusal_texts.suppressed, 70);
 }
 
 #[test]
