@@ -20,8 +20,10 @@
 //!   while a live plant resends its step every few tens of milliseconds. A stale datagram of
 //!   the first steps, however late, is therefore never taken for a restart.
 //!
-//! With `--split-datagrams` (one message per datagram) the messages that carry a time
-//! (HIL_STATE_QUATERNION, ODOMETRY, HIL_GPS) are dropped as stale by their own time.
+//! The messages that carry a time (HIL_STATE_QUATERNION, ODOMETRY, HIL_GPS) reach the
+//! estimator only when newer than the last answered step, so a late datagram changes nothing
+//! also when each message travels alone (`--split-datagrams`); BATTERY_STATUS, which has no
+//! time, is taken with its step when that is new.
 //!
 //! Until the plant talks, and whenever it falls silent, a HEARTBEAT goes to it every second
 //! of wall time: PX4 sends one first so that the simulator knows where to send.
@@ -137,8 +139,6 @@ pub struct SimLink {
     sensor: Option<HIL_SENSOR_DATA>,
     /// The last BATTERY_STATUS not yet taken.
     battery: Option<BATTERY_STATUS_DATA>,
-    /// The messages of the datagram being read, held until its step is classified.
-    frames: Vec<MavMessage>,
     /// The plant was silent for [`LOST_AFTER`]: the next step may be a restart.
     new_session: bool,
     last_rx: Option<Instant>,
@@ -165,7 +165,6 @@ impl SimLink {
             answered: None,
             sensor: None,
             battery: None,
-            frames: Vec::with_capacity(8),
             new_session: true,
             last_rx: None,
             last_heartbeat: None,
@@ -248,14 +247,21 @@ impl SimLink {
             self.new_session = true;
         }
         self.last_rx = Some(received_at);
-        let mut sensor = None;
-        let frames = &mut self.frames;
-        frames.clear();
+        // Messages that carry a time go to the estimator only when newer than the last step
+        // answered (a late datagram's are older); BATTERY_STATUS, which has no time, waits
+        // for the step's verdict (or, alone in its datagram, is taken as it comes).
+        let answered = self.answered.as_ref().map(|(t, _)| *t);
+        let fresh = |t: u64| answered.is_none_or(|a| t > a);
+        let (mut sensor, mut battery, mut stale_messages) = (None, None, 0u64);
         let tally = for_each_frame(
             &self.rx[..n],
             |_, msg| match msg {
                 MavMessage::HIL_SENSOR(s) if s.id == 0 => sensor = Some(s),
-                other => frames.push(other),
+                MavMessage::BATTERY_STATUS(b) => battery = Some(b),
+                MavMessage::HIL_STATE_QUATERNION(ref m) if !fresh(m.time_usec) => stale_messages += 1,
+                MavMessage::ODOMETRY(ref m) if !fresh(m.time_usec) => stale_messages += 1,
+                MavMessage::HIL_GPS(ref m) if !fresh(m.time_usec) => stale_messages += 1,
+                other => estimator.observe(other),
             },
             |_| {},
         );
@@ -266,14 +272,19 @@ impl SimLink {
         let regained = std::mem::take(&mut self.lost);
         let pending = if regained { SimEvent::LinkRegained } else { SimEvent::Idle };
         let Some(s) = sensor else {
-            // Split datagrams: each message stands alone and is judged by its own time.
-            self.observe_fresh(estimator);
+            // Split datagrams: each message stands alone, judged by its own time.
+            self.counters.stale += stale_messages;
+            if battery.is_some() {
+                self.battery = battery;
+            }
             return pending;
         };
         match self.classify(s.time_usec) {
             StepKind::New => {
                 self.new_session = false;
-                self.observe_all(estimator);
+                if battery.is_some() {
+                    self.battery = battery;
+                }
                 let time_usec = s.time_usec;
                 self.sensor = Some(s);
                 self.measure_interval(received_at);
@@ -309,42 +320,6 @@ impl SimLink {
             Some((t, _)) if time_usec == *t => StepKind::Repeat,
             Some(_) if time_usec <= RESTART_WINDOW_US && self.new_session => StepKind::Restart,
             Some(_) => StepKind::Stale,
-        }
-    }
-
-    /// Hands the held messages of a new step on.
-    fn observe_all(&mut self, estimator: &mut dyn StateEstimator) {
-        for msg in self.frames.drain(..) {
-            match msg {
-                MavMessage::BATTERY_STATUS(b) => self.battery = Some(b),
-                other => estimator.observe(other),
-            }
-        }
-    }
-
-    /// Hands on the held messages that are not older than the last answered step (split
-    /// datagrams); the others are counted as stale.
-    fn observe_fresh(&mut self, estimator: &mut dyn StateEstimator) {
-        let answered = self.answered.as_ref().map(|(t, _)| *t);
-        for msg in self.frames.drain(..) {
-            let time = match &msg {
-                MavMessage::HIL_STATE_QUATERNION(m) => Some(m.time_usec),
-                MavMessage::ODOMETRY(m) => Some(m.time_usec),
-                MavMessage::HIL_GPS(m) => Some(m.time_usec),
-                _ => None,
-            };
-            if let (Some(t), Some(a)) = (time, answered) {
-                // The restarted plant's first messages are dropped too: its step is not
-                // answered before it is resent, after the reset.
-                if t <= a {
-                    self.counters.stale += 1;
-                    continue;
-                }
-            }
-            match msg {
-                MavMessage::BATTERY_STATUS(b) => self.battery = Some(b),
-                other => estimator.observe(other),
-            }
         }
     }
 
@@ -457,6 +432,17 @@ mod tests {
         assert_eq!(r.link.counters.resets, 0);
         assert_eq!(r.run(50_000, 151), SimEvent::Step { time_usec: 50_000 });
         assert_eq!(r.link.counters.steps, 51);
+        // One message per datagram (`--split-datagrams`): an old ODOMETRY alone is stale too.
+        let mut bytes = Vec::new();
+        let h = MavHeader { system_id: 1, component_id: 51, sequence: 0 };
+        append(&mut bytes, h, &MavMessage::ODOMETRY(ODOMETRY_DATA { time_usec: 3000, x: 3.0, ..Default::default() }));
+        r.link.rx[..bytes.len()].copy_from_slice(&bytes);
+        assert_eq!(
+            r.link.on_datagram(bytes.len(), r.t0 + Duration::from_millis(152), &mut r.estimator),
+            SimEvent::Idle
+        );
+        assert_eq!(r.link.counters.stale, 5);
+        assert!((r.x(50_000) - 50.0).abs() < 1e-4);
     }
 
     #[test]

@@ -33,7 +33,9 @@ from conftest import AUTOPILOT_BIN, ROOT, SITL_BIN, start_sitl
 
 mavlink = mavutil.mavlink
 
-SITL_INSTANCES = {"impair": 28, "impostor": 26, "kill_sim": 29, "kill_plant": 30, "kill9_loop": 31, "stale": 32}
+SITL_INSTANCES = {
+    "impair": 28, "impostor": 26, "kill_sim": 29, "kill_plant": 30, "kill9_loop": 31, "stale": 32, "takeover": 25,
+}
 
 pytestmark = pytest.mark.timeout(600)
 
@@ -187,11 +189,15 @@ class Client:
 
     def __init__(self, instance: int):
         self.conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{14580 + instance}", source_system=255)
-        self.conn.mav.heartbeat_send(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0)
         self.alt = None
         self.texts = []
+        self.beat = 0.0
 
     def pump(self, timeout=0.05):
+        # A heartbeat a second: the vehicle talks to whoever talks to it (and may not listen yet).
+        if time.monotonic() - self.beat >= 1.0:
+            self.beat = time.monotonic()
+            self.conn.mav.heartbeat_send(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0)
         m = self.conn.recv_match(blocking=True, timeout=timeout)
         if m is None or m.get_srcSystem() != 1:
             return m
@@ -333,6 +339,51 @@ def test_kill9_of_autopilot_sim_takes_its_plant_with_it(tmp_path):
         again.stop()
     out = again.stdout_path.read_text()
     assert "sitl: listening on 127.0.0.1:" in out, out
+
+
+def test_a_restarted_autopilot_gets_the_plant_once_the_old_one_is_dead(tmp_path):
+    """`sitl` alone and `autopilot run`: kill -9 of the autopilot mid-air, and a new one takes
+    the plant over once the plant's peer timeout has passed (it starts disarmed: what the old
+    one was flying is not carried over)."""
+    instance = SITL_INSTANCES["takeover"]
+    err = tmp_path / "sitl.err"
+    plant = subprocess.Popen(
+        [str(SITL_BIN), "--instance", str(instance), "--speed", "2", "--peer-timeout-ms", "1000", "--max-time", "300"],
+        stdout=subprocess.DEVNULL, stderr=open(err, "wb"),
+    )
+    aps = []
+    try:
+        def autopilot(*extra):
+            p = subprocess.Popen(
+                [str(AUTOPILOT_BIN), "run", "--instance", str(instance), "--params-save", str(tmp_path / "p.params"),
+                 "--plans-dir", str(tmp_path), *extra],
+                stdout=subprocess.DEVNULL, stderr=open(tmp_path / f"ap{len(aps)}.err", "wb"),
+            )
+            aps.append(p)
+            return p
+
+        first = autopilot("--takeoff", "5")
+        c = Client(instance)
+        c.wait(lambda: c.alt is not None and abs(c.alt - 5.0) < 0.1, 60, "the hover at 5 m")
+        first.kill()
+        first.wait(timeout=10)
+        second = autopilot()
+        c = Client(instance)
+        # It takes over after the plant's 1 s peer timeout (plus up to a second to its next
+        # heartbeat) and gets the plant's steps: its telemetry has a state.
+        c.wait(lambda: c.alt is not None, 20, "telemetry of the new autopilot")
+        c.wait(lambda: "new peer" in err.read_text(), 10, "the takeover")
+        assert second.poll() is None
+        time.sleep(3.0)
+        plant.send_signal(signal.SIGTERM)
+        plant.wait(timeout=10)
+    finally:
+        for p in [plant, *aps]:
+            if p.poll() is None:
+                p.kill()
+    text = err.read_text()
+    assert "takeovers=1" in text, text
+    assert "intruder=" in text
 
 
 def test_autopilot_sim_stops_when_its_plant_is_killed(tmp_path):
