@@ -133,7 +133,7 @@ fn main() -> anyhow::Result<()> {
         Speed::Factor(f) => format!("{f}x"),
     };
     let line = format!(
-        "sitl: listening on {} (scenario {:?}, rate {} Hz, dt {} us, {} substeps, speed {}, timeout {} ms, battery {} mAh {}S at {} %)",
+        "sitl: listening on {} (scenario {:?}, rate {} Hz, dt {} us, {} substeps, speed {}, timeout {} ms, battery {} mAh {}S at {:.1} %)",
         server.local_addr()?,
         scenario.plant.name,
         cli.rate,

@@ -134,3 +134,30 @@ fn a_bad_scenario_names_the_field() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("faults[0].motor"));
 }
+
+#[test]
+fn battery_flags_are_range_checked_and_shown_at_start() {
+    for (flag, value, field) in [
+        ("--battery-start", "1.5", "start_charge"),
+        ("--battery-start", "nan", "start_charge"),
+        ("--battery-capacity", "0", "capacity_mah"),
+        ("--battery-cells", "15", "cells"),
+    ] {
+        let out =
+            Command::new(env!("CARGO_BIN_EXE_sitl")).args([flag, value, "--bind", "127.0.0.1:0"]).output().unwrap();
+        assert!(!out.status.success(), "{flag} {value}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(field), "{flag} {value}: {err}");
+    }
+    let mut child = Command::new(env!("CARGO_BIN_EXE_sitl"))
+        .args(["--bind", "127.0.0.1:0", "--battery-capacity", "2200", "--battery-cells", "3", "--battery-start", "0.2"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap()).read_line(&mut line).unwrap();
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(line.contains("battery 2200 mAh 3S at 20.0 %"), "{line}");
+}
