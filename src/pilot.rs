@@ -228,7 +228,7 @@ impl Pilot {
         &self.flight.battery
     }
 
-    /// The simulator restarted (its time went backwards): controllers start afresh, the flight
+    /// The simulator restarted (a new session back at time zero): controllers start afresh, the flight
     /// phase and its targets are kept so the flight resumes.
     pub fn simulator_reset(&mut self) {
         self.control = None;

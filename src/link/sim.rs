@@ -83,18 +83,18 @@ const MAX_VOLTAGE: f64 = 100.0;
 /// summed over the cells in use (a total in cell 0 alone, as the dialect allows, is one
 /// "cell"), −1 fields are unknown, the remaining charge is clamped to 0..100 %.
 pub fn battery_reading(m: &BATTERY_STATUS_DATA) -> BatteryReading {
-    let cells: Vec<u16> = m
+    let cells = m
         .voltages
         .iter()
         .copied()
         .take_while(|&v| v != NO_CELL)
-        .chain(m.voltages_ext.iter().copied().take_while(|&v| v != NO_EXT_CELL))
-        .collect();
-    let volts = cells.iter().map(|&mv| f64::from(mv)).sum::<f64>() * 1e-3;
+        .chain(m.voltages_ext.iter().copied().take_while(|&v| v != NO_EXT_CELL));
+    let (count, mv) = cells.fold((0u8, 0.0), |(n, sum), v| (n + 1, sum + f64::from(v)));
+    let volts = mv * 1e-3;
     let known = |v: i32| (v != NOT_MEASURED).then_some(f64::from(v));
     BatteryReading {
-        voltage: (!cells.is_empty() && volts <= MAX_VOLTAGE).then_some(volts),
-        cells: cells.len() as u8,
+        voltage: (count > 0 && volts <= MAX_VOLTAGE).then_some(volts),
+        cells: count,
         current: known(i32::from(m.current_battery)).map(|ca| ca * 0.01),
         consumed_mah: known(m.current_consumed).filter(|&q| q >= 0.0),
         consumed_joules: known(m.energy_consumed).filter(|&e| e >= 0.0).map(|hj| hj * 100.0),
