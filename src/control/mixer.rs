@@ -5,6 +5,7 @@
 //! Saturation: roll/pitch are kept first (collective thrust shifted, then roll/pitch scaled if
 //! they alone exceed the range), yaw gets what headroom remains, as PX4's mixer prioritizes.
 
+use super::rate::Saturation;
 use super::V3;
 use nalgebra::Vector4;
 
@@ -28,8 +29,48 @@ impl Default for Mixer {
 const ROTORS: [(f64, f64, f64); 4] = [(1.0, -1.0, -1.0), (-1.0, 1.0, -1.0), (1.0, 1.0, 1.0), (-1.0, -1.0, 1.0)];
 
 impl Mixer {
-    /// Rotor commands in [0, 1].
+    /// The torque about each body axis, N·m, that the rotors give with every rotor at half
+    /// thrust swinging by ±T_max/2 (the hover split of a vehicle built to hover at half
+    /// throttle): 2 d T_max for roll and pitch (d = L/√2, the arm's lever in quad-X), 2 κ T_max
+    /// for yaw. A bound on what the rate loop can ask for and get.
+    pub fn torque_authority(&self) -> V3 {
+        let d = self.arm_length * std::f64::consts::FRAC_1_SQRT_2;
+        let t = self.max_thrust;
+        V3::new(2.0 * d * t, 2.0 * d * t, 2.0 * self.yaw_moment_ratio * t)
+    }
+
+    /// The body torque, N·m, of rotor commands `commands` (the allocation B T).
+    pub fn torque_of(&self, commands: &Vector4<f64>) -> V3 {
+        let d = self.arm_length * std::f64::consts::FRAC_1_SQRT_2;
+        let km = self.yaw_moment_ratio;
+        ROTORS
+            .iter()
+            .zip(commands.iter())
+            .map(|(&(sx, sy, sz), &c)| V3::new(sy * d, -sx * d, sz * km) * (c * self.max_thrust))
+            .sum()
+    }
+
+    /// Which axes of the torque request `torque` the commands `commands` cut, and which way
+    /// (a shortfall above a millionth of the axis' authority counts).
+    pub fn saturation(&self, torque: &V3, commands: &Vector4<f64>) -> Saturation {
+        let applied = self.torque_of(commands);
+        let tol = self.torque_authority() * 1e-6;
+        Saturation(std::array::from_fn(|i| {
+            let short = torque[i] - applied[i];
+            if short.abs() <= tol[i] || !short.is_finite() {
+                0
+            } else if torque[i] > 0.0 {
+                1
+            } else {
+                -1
+            }
+        }))
+    }
+
+    /// Rotor commands in [0, 1]. A non-finite thrust or torque component counts as 0.
     pub fn mix(&self, thrust: f64, torque: &V3) -> Vector4<f64> {
+        let finite = |x: f64| if x.is_finite() { x } else { 0.0 };
+        let (thrust, torque) = (finite(thrust), torque.map(finite));
         let d = self.arm_length * std::f64::consts::FRAC_1_SQRT_2;
         let t_max = self.max_thrust;
         let collective = (thrust / 4.0).clamp(0.0, t_max);
@@ -100,6 +141,24 @@ mod tests {
         let m = Mixer::default();
         let c = m.mix(4.0 * 5.880000114440918, &V3::new(0.0, 2.07888, 0.0));
         assert!(c.iter().all(|&x| (0.0..=1.0).contains(&x)));
+    }
+
+    #[test]
+    fn the_saturation_report_names_the_cut_axes_and_their_sign() {
+        let m = Mixer::default();
+        let small = V3::new(0.3, -0.5, 0.05);
+        assert_eq!(m.saturation(&small, &m.mix(25.0, &small)), Saturation::NONE);
+        assert_eq!(m.torque_of(&m.mix(25.0, &small)), wrench(&m, &m.mix(25.0, &small)).1);
+        // At hover a yaw request beyond the authority is cut, roll and pitch are not.
+        let yaw = V3::new(0.3, -0.5, -2.0);
+        assert_eq!(m.saturation(&yaw, &m.mix(23.52, &yaw)), Saturation([0, 0, -1]));
+        let roll = V3::new(30.0, 0.0, 0.0);
+        assert_eq!(m.saturation(&roll, &m.mix(23.52, &roll)).0[0], 1);
+        // NaN is flown as zero and reported as delivered, not as a cut.
+        let nan = V3::new(f64::NAN, 0.0, 0.0);
+        let c = m.mix(f64::NAN, &nan);
+        assert!(c.iter().all(|x| x.is_finite()));
+        assert_eq!(m.saturation(&nan, &c), Saturation::NONE);
     }
 
     #[test]

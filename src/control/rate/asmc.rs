@@ -9,8 +9,16 @@
 //! Plestan et al. 2010:  K̂̇ = γ |s| sgn(|s| − ε) while K̂ > μ,  K̂̇ = μ when K̂ ≤ μ
 //! Huang et al. 2008:    K̂̇ = γ |s|
 //! ```
+//!
+//! With [`Asmc::bounds`] (flying; off in the paper's study) the gain law is projected onto
+//! K̂ ≤ K_max: K̂̇ = 0 at K_max while it would grow (continuous), K̂\[k+1\] = min(K̂\[k\] + Ts K̂̇,
+//! K_max) sampled (see [`super::bounds`]), and ν2d is taken within the rate box. K̂ bounds the
+//! lumped uncertainty the switching term must dominate; Huang's monotone law winds K̂ up without
+//! end under any persistent error (a wild set point), Plestan's while |s| > ε. Below K_max the
+//! law is unchanged, bit for bit.
 
-use super::{gyroscopic, signum0, Estimates, RateInput, RateLaw, RateState, V3};
+use super::bounds::{limit_command, AtBound, Estimate, Interval};
+use super::{gyroscopic, hold_saturated, signum0, Estimates, RateInput, RateLaw, RateState, Saturation, V3};
 
 /// The switching-gain adaptation law.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -40,6 +48,17 @@ pub struct Asmc {
     pub law: AsmcLaw,
     /// `Some(φ)`: sat(s/φ) instead of sgn(s).
     pub boundary_layer: Option<f64>,
+    /// K_max and the rate box (`None`: unbounded, as the cited laws).
+    pub bounds: Option<AsmcBounds>,
+}
+
+/// The ASMC's bounds.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AsmcBounds {
+    /// K_max, rad/s²: the projection bound of K̂.
+    pub gain_max: V3,
+    /// The box ν2d is taken within, rad/s.
+    pub rates: Interval,
 }
 
 impl Default for Asmc {
@@ -53,6 +72,7 @@ impl Default for Asmc {
             inertia_nominal: V3::new(0.16, 0.16, 0.32),
             law: AsmcLaw::Plestan,
             boundary_layer: None,
+            bounds: None,
         }
     }
 }
@@ -75,14 +95,29 @@ impl Asmc {
 
     #[inline]
     fn gain_rate(&self, state: &RateState, s: &V3) -> V3 {
-        V3::from_fn(|k, _| {
+        let rate = V3::from_fn(|k, _| {
             let a = s[k].abs();
             match self.law {
                 AsmcLaw::Huang => self.gamma[k] * a,
                 AsmcLaw::Plestan if state.gain[k] > self.mu[k] => self.gamma[k] * a * signum0(a - self.eps[k]),
                 AsmcLaw::Plestan => self.mu[k],
             }
-        })
+        });
+        match self.gain_box() {
+            Some(b) => b.project_rate(&state.gain, &rate),
+            None => rate,
+        }
+    }
+
+    /// The box of K̂: [0, K_max], restarting from K̂(0).
+    fn gain_box(&self) -> Option<Interval> {
+        self.bounds.map(|b| Interval { lo: V3::zeros(), hi: b.gain_max, nominal: self.gain0 })
+    }
+
+    /// The input with ν2d in the rate box of the bounds.
+    #[inline]
+    fn limit(&self, input: &RateInput) -> RateInput {
+        limit_command(self.bounds.as_ref().map(|b| &b.rates), input)
     }
 }
 
@@ -93,13 +128,25 @@ impl RateLaw for Asmc {
 
     #[inline]
     fn evaluate(&self, state: &RateState, input: &RateInput) -> (V3, RateState) {
+        let input = &self.limit(input);
         let (tau, s) = self.torque(state, input);
         (tau, RateState { gain: self.gain_rate(state, &s), ..Default::default() })
     }
 
     fn sample(&self, state: &mut RateState, input: &RateInput, ts: f64) -> V3 {
+        self.sample_limited(state, input, ts, &Saturation::NONE)
+    }
+
+    /// The gain law sampled, K̂ held on saturated axes, then projected.
+    fn sample_limited(&self, state: &mut RateState, input: &RateInput, ts: f64, saturation: &Saturation) -> V3 {
+        let input = &self.limit(input);
         let (tau, s) = self.torque(state, input);
+        let before = *state;
         state.gain += self.gain_rate(state, &s) * ts;
+        hold_saturated(&before, state, saturation);
+        if let Some(b) = self.gain_box() {
+            state.gain = b.clamp(&state.gain);
+        }
         tau
     }
 
@@ -107,6 +154,14 @@ impl RateLaw for Asmc {
         // The switching gain is ASMC's only adaptive quantity; report it in the w2 slot
         // (it bounds the lumped disturbance, as θ̂2 tracks w2).
         Estimates { w1: V3::zeros(), w2: state.gain, w3: self.inertia_nominal }
+    }
+
+    /// K̂ at K_max (its floor μ belongs to Plestan's law and is no bound).
+    fn at_bound(&self, state: &RateState, _input: &RateInput) -> Option<AtBound> {
+        let hi = self.bounds?.gain_max;
+        (0..3)
+            .find(|&i| state.gain[i] >= hi[i] * (1.0 - super::bounds::AT_BOUND_FRACTION))
+            .map(|axis| AtBound { estimate: Estimate::Gain, axis })
     }
 }
 

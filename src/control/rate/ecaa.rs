@@ -10,8 +10,14 @@
 //! ŵ3 estimates the inertia w3⁻¹ = I_M. The third line of (27) prints "Γ3 ν̃2 (...)"; it is read
 //! as Γ3 diag(ν̃2) (...) so that the update is diagonal, axis by axis, as above. Each line of (27)
 //! cancels its cross term in V̇ of (28).
+//!
+//! With [`Ecaa::bounds`] (flying; off in the paper's study) (27) becomes its projection onto the
+//! boxes of [`EstimateBounds`]: ŵ̇ = Proj(ŵ, (27)) in continuous time, ŵ\[k+1\] = clamp(ŵ\[k\] +
+//! Ts·(27)) sampled, and ν̂ of (23) is kept in the rate box (see [`super::bounds`]). Inside
+//! the boxes the law is (26)-(27) unchanged.
 
-use super::{gyroscopic, Chi, Estimates, RateInput, RateLaw, RateState, V3};
+use super::bounds::{limit_command, AtBound, EstimateBounds};
+use super::{gyroscopic, hold_saturated, Chi, Estimates, RateInput, RateLaw, RateState, Saturation, V3};
 
 /// ECAA gains and options.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -28,6 +34,8 @@ pub struct Ecaa {
     pub chi: Chi,
     /// Optional projection: hold ŵ3 when it is at or below this value and would decrease.
     pub w3_floor: Option<f64>,
+    /// Projection of ŵ1, ŵ2, ŵ3 and ν̂ onto their boxes (`None`: the paper's unbounded law).
+    pub bounds: Option<EstimateBounds>,
 }
 
 impl Default for Ecaa {
@@ -42,11 +50,18 @@ impl Default for Ecaa {
             inertia_guess: V3::new(0.16, 0.16, 0.32),
             chi: Chi::Sign,
             w3_floor: None,
+            bounds: None,
         }
     }
 }
 
 impl Ecaa {
+    /// The input with ν2d in the rate box of the bounds.
+    #[inline]
+    fn limit(&self, input: &RateInput) -> RateInput {
+        limit_command(self.bounds.as_ref().map(|b| &b.nu_hat), input)
+    }
+
     /// τ, s and ν̃ at `state`.
     #[inline]
     fn control(&self, state: &RateState, input: &RateInput) -> (V3, V3, V3, V3) {
@@ -69,33 +84,72 @@ impl Ecaa {
                 }
             }
         }
-        RateState {
+        let d = RateState {
             nu_hat: -self.k1.component_mul(&(state.nu_hat - input.command)),
             w1: self.gamma1.component_mul(&f.component_mul(nu_tilde)),
             w2: self.gamma2.component_mul(nu_tilde),
             w3: dw3,
             ..Default::default()
+        };
+        match &self.bounds {
+            Some(b) => project_rates(b, state, d),
+            None => d,
         }
     }
 }
 
+/// The continuous projection of (23) and (27): outward rates removed at a face.
+fn project_rates(b: &EstimateBounds, state: &RateState, d: RateState) -> RateState {
+    RateState {
+        nu_hat: b.nu_hat.project_rate(&state.nu_hat, &d.nu_hat),
+        w1: b.w1.project_rate(&state.w1, &d.w1),
+        w2: b.w2.project_rate(&state.w2, &d.w2),
+        w3: b.w3.project_rate(&state.w3, &d.w3),
+        ..d
+    }
+}
+
+/// The sampled projection: ŵ1, ŵ2, ŵ3 and ν̂ clamped to their boxes.
+pub(crate) fn project_state(b: &EstimateBounds, state: &mut RateState) {
+    state.nu_hat = b.nu_hat.clamp(&state.nu_hat);
+    state.w1 = b.w1.clamp(&state.w1);
+    state.w2 = b.w2.clamp(&state.w2);
+    state.w3 = b.w3.clamp(&state.w3);
+}
+
 impl RateLaw for Ecaa {
     fn initial_state(&self, input: &RateInput) -> RateState {
-        RateState { nu_hat: input.rates, w3: self.inertia_guess, ..Default::default() }
+        let mut st = RateState { nu_hat: input.rates, w3: self.inertia_guess, ..Default::default() };
+        if let Some(b) = &self.bounds {
+            project_state(b, &mut st);
+        }
+        st
     }
 
     #[inline]
     fn evaluate(&self, state: &RateState, input: &RateInput) -> (V3, RateState) {
+        let input = &self.limit(input);
         let (tau, s, nu_tilde, f) = self.control(state, input);
         (tau, self.derivative(state, input, &s, &nu_tilde, &f))
     }
 
     fn sample(&self, state: &mut RateState, input: &RateInput, ts: f64) -> V3 {
+        self.sample_limited(state, input, ts, &Saturation::NONE)
+    }
+
+    /// (26)-(27) sampled, the estimates held on saturated axes, then projected.
+    fn sample_limited(&self, state: &mut RateState, input: &RateInput, ts: f64, saturation: &Saturation) -> V3 {
+        let input = &self.limit(input);
         let (tau, s, nu_tilde, f) = self.control(state, input);
         let d = self.derivative(state, input, &s, &nu_tilde, &f);
         let nu_hat = super::reference_model_sample(&self.k1, &state.nu_hat, &input.command, ts);
+        let before = *state;
         *state = state.axpy(ts, &d);
         state.nu_hat = nu_hat;
+        hold_saturated(&before, state, saturation);
+        if let Some(b) = &self.bounds {
+            project_state(b, state);
+        }
         tau
     }
 
@@ -103,12 +157,21 @@ impl RateLaw for Ecaa {
         Estimates { w1: state.w1, w2: state.w2, w3: state.w3 }
     }
 
-    /// ν̂ = ν (so χ = 0), ŵ1 = 0, ŵ3 = I_guess and ŵ2 chosen so that −ŵ3 s = τ.
+    /// ν̂ = ν (so χ = 0), ŵ1 = 0, ŵ3 = I_guess and ŵ2 chosen so that −ŵ3 s = τ. With bounds the
+    /// state is projected: a torque that needs ŵ2 outside its box is not carried over in full.
     fn bumpless_state(&self, input: &RateInput, torque: &V3) -> RateState {
+        let input = &self.limit(input);
         let mut st = self.initial_state(input);
         let e = input.rates - input.command;
         st.w2 = -torque.component_div(&st.w3) - self.k1.component_mul(&e);
+        if let Some(b) = &self.bounds {
+            project_state(b, &mut st);
+        }
         st
+    }
+
+    fn at_bound(&self, state: &RateState, _input: &RateInput) -> Option<AtBound> {
+        self.bounds.as_ref()?.at_bound(&state.w1, &state.w2, &state.w3)
     }
 }
 

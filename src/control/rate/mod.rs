@@ -7,12 +7,14 @@
 //! model is discretized exactly and the adaptive laws use forward Euler.
 
 pub mod asmc;
+pub mod bounds;
 pub mod ecaa;
 pub mod new_scheme;
 pub mod pid;
 
 use super::V3;
-pub use asmc::{Asmc, AsmcLaw};
+pub use asmc::{Asmc, AsmcBounds, AsmcLaw};
+pub use bounds::{AtBound, Estimate, EstimateBounds, Interval};
 pub use ecaa::Ecaa;
 pub use new_scheme::{Drho3, NewScheme};
 pub use pid::Pid;
@@ -64,6 +66,46 @@ impl RateState {
         [self.nu_hat, self.w1, self.w2, self.w3, self.gain, self.integral, self.filter]
             .iter()
             .all(|v| v.iter().all(|x| x.is_finite()))
+    }
+}
+
+/// Which way the actuators cut each axis' torque at the last sample: +1 the applied torque fell
+/// short of a positive request, −1 of a negative one, 0 delivered (the mixer reports it, one
+/// sample late, as PX4's control allocator does for its rate controller).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Saturation(pub [i8; 3]);
+
+impl Saturation {
+    /// Every axis delivered.
+    pub const NONE: Saturation = Saturation([0; 3]);
+
+    /// True when `axis` was cut.
+    #[inline]
+    pub fn on(&self, axis: usize) -> bool {
+        self.0[axis] != 0
+    }
+
+    /// True when some axis was cut.
+    #[inline]
+    pub fn any(&self) -> bool {
+        self.0 != [0; 3]
+    }
+}
+
+/// Adaptation frozen on the saturated axes: `after`'s estimates (ŵ1, ŵ2, ŵ3, K̂) put back to
+/// `before`'s there. While an axis is cut the torque applied is not the law's τ, which the
+/// Lyapunov arguments of (28) and (36) assume, so the error ν̃ is not the estimates' doing and
+/// adapting on it only winds them up (a saturated yaw spin drove ŵ3 to its bound).
+#[inline]
+pub(crate) fn hold_saturated(before: &RateState, after: &mut RateState, saturation: &Saturation) {
+    if !saturation.any() {
+        return;
+    }
+    for i in (0..3).filter(|&i| saturation.on(i)) {
+        after.w1[i] = before.w1[i];
+        after.w2[i] = before.w2[i];
+        after.w3[i] = before.w3[i];
+        after.gain[i] = before.gain[i];
     }
 }
 
@@ -129,6 +171,14 @@ pub trait RateLaw {
     /// τ for this sample; advances `state` by one sample period `ts`.
     fn sample(&self, state: &mut RateState, input: &RateInput, ts: f64) -> V3;
 
+    /// [`Self::sample`] knowing which axes the actuators cut at the last sample: the adaptive
+    /// laws hold their estimates there ([`Saturation`]). With [`Saturation::NONE`] it is
+    /// [`Self::sample`]; the default ignores the saturation (PID: its integrator is limited).
+    fn sample_limited(&self, state: &mut RateState, input: &RateInput, ts: f64, saturation: &Saturation) -> V3 {
+        let _ = saturation;
+        self.sample(state, input, ts)
+    }
+
     /// Effective estimates (zero for laws without adaptation).
     fn estimates(&self, state: &RateState, input: &RateInput) -> Estimates;
 
@@ -137,6 +187,13 @@ pub trait RateLaw {
     fn bumpless_state(&self, input: &RateInput, torque: &V3) -> RateState {
         let _ = torque;
         self.initial_state(input)
+    }
+
+    /// The first estimate at its projection bound ([`bounds`]), if the law has bounds and one
+    /// is there. The default: a law without bounds is never at one.
+    fn at_bound(&self, state: &RateState, input: &RateInput) -> Option<AtBound> {
+        let _ = (state, input);
+        None
     }
 }
 
@@ -239,10 +296,17 @@ impl RateLaw for RateController {
         dispatch!(self, l => l.sample(state, input, ts))
     }
     #[inline]
+    fn sample_limited(&self, state: &mut RateState, input: &RateInput, ts: f64, saturation: &Saturation) -> V3 {
+        dispatch!(self, l => l.sample_limited(state, input, ts, saturation))
+    }
+    #[inline]
     fn estimates(&self, state: &RateState, input: &RateInput) -> Estimates {
         dispatch!(self, l => l.estimates(state, input))
     }
     fn bumpless_state(&self, input: &RateInput, torque: &V3) -> RateState {
         dispatch!(self, l => l.bumpless_state(input, torque))
+    }
+    fn at_bound(&self, state: &RateState, input: &RateInput) -> Option<AtBound> {
+        dispatch!(self, l => l.at_bound(state, input))
     }
 }

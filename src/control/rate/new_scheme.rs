@@ -11,8 +11,20 @@
 //! ```
 //! The effective estimates are θ̂1 = ŵ1 − ρ1 → w1, θ̂2 = ŵ2 − ρ2 → l, θ̂3 = ŵ3 − ρ3 → I_M, so
 //! τ = −θ̂3 (K1 e + K2 χ + θ̂1 f + θ̂2): ECAA's structure with immersion-and-invariance estimates.
+//!
+//! With [`NewScheme::bounds`] (flying; off in the paper's study) the effective estimates θ̂ are
+//! projected onto the boxes of [`EstimateBounds`] (see [`super::bounds`]):
+//! * in the torque (33), θ̂1, θ̂2 and θ̂3 are clamped to their boxes (S and ρ3 follow);
+//! * sampled, after the step of (34) the integrator is reset to ŵ = ρ(ν) + clamp(ŵ − ρ(ν)) at the
+//!   sample's ν (ŵ1, ŵ2 first, then ŵ3 with the ρ3 of the projected ŵ1, ŵ2), and ν̂ is kept in
+//!   the rate box;
+//! * in continuous time, ŵ̇ of (34) is removed on a component whose θ̂ is at a face and which
+//!   would push it further out.
+//!
+//! Inside the boxes the law is (33)-(35) unchanged, bit for bit.
 
-use super::{gyroscopic, Chi, Estimates, RateInput, RateLaw, RateState, V3};
+use super::bounds::{limit_command, AtBound, EstimateBounds, Interval};
+use super::{gyroscopic, hold_saturated, Chi, Estimates, RateInput, RateLaw, RateState, Saturation, V3};
 use nalgebra::Matrix3;
 
 /// Which ∂ρ3/∂ν2 the update law (34) uses. ν̇2 is not measured, so (34) multiplies every ∂ρ/∂ν
@@ -45,6 +57,8 @@ pub struct NewScheme {
     /// Optional safeguard: θ̂3 ≥ floor in the torque only (off in the paper). θ̂3 = ŵ3 + Λ3 ν S
     /// turns negative when ν S < 0 and Λ3 |ν S| > ŵ3, which reverses the torque.
     pub w3_floor: Option<f64>,
+    /// Projection of θ̂1, θ̂2, θ̂3 and ν̂ onto their boxes (`None`: the paper's unbounded law).
+    pub bounds: Option<EstimateBounds>,
 }
 
 impl Default for NewScheme {
@@ -60,6 +74,7 @@ impl Default for NewScheme {
             chi: Chi::Sign,
             drho3: Drho3::Paper,
             w3_floor: None,
+            bounds: None,
         }
     }
 }
@@ -135,11 +150,61 @@ impl NewScheme {
         (dw1, dw2, dw3)
     }
 
+    /// The input with ν2d in the rate box of the bounds.
+    #[inline]
+    fn limit(&self, input: &RateInput) -> RateInput {
+        limit_command(self.bounds.as_ref().map(|b| &b.nu_hat), input)
+    }
+
     #[inline]
     fn rho_at(&self, state: &RateState, input: &RateInput) -> Rho {
+        self.rho_with(state, input, &state.w1, &state.w2)
+    }
+
+    /// [`Self::rho`] at this input and ν̂ with integrator states `w1`, `w2`.
+    #[inline]
+    fn rho_with(&self, state: &RateState, input: &RateInput, w1: &V3, w2: &V3) -> Rho {
         let e = input.rates - input.command;
         let chi = self.chi.apply(&(input.rates - state.nu_hat));
-        self.rho(&input.rates, &state.w1, &state.w2, &e, &chi)
+        self.rho(&input.rates, w1, w2, &e, &chi)
+    }
+
+    /// ρ and θ̂3 of the torque (33): with bounds, from θ̂1, θ̂2, θ̂3 clamped to their boxes.
+    #[inline]
+    fn torque_terms(&self, state: &RateState, input: &RateInput) -> (Rho, V3) {
+        let r = self.rho_at(state, input);
+        let Some(b) = &self.bounds else { return (r, self.theta3(state, &r)) };
+        let (t1, t2) = (state.w1 - r.rho1, state.w2 - r.rho2);
+        let r = if b.w1.contains(&t1) && b.w2.contains(&t2) {
+            r
+        } else {
+            // S = K1 e + K2 χ + θ̂1 f + θ̂2 with the clamped θ̂: ŵ = ρ + clamp(θ̂).
+            self.rho_with(state, input, &(r.rho1 + b.w1.clamp(&t1)), &(r.rho2 + b.w2.clamp(&t2)))
+        };
+        let theta3 = b.w3.clamp(&self.theta3(state, &r));
+        (r, theta3)
+    }
+
+    /// The sampled projection: ν̂ into its box, then ŵ1, ŵ2 and ŵ3 reset so that θ̂ = ŵ − ρ at
+    /// this input lies in its box.
+    fn project_state(&self, b: &EstimateBounds, state: &mut RateState, input: &RateInput) {
+        state.nu_hat = b.nu_hat.clamp(&state.nu_hat);
+        let r = self.rho_at(state, input);
+        state.w1 = reset_into(&b.w1, &state.w1, &r.rho1);
+        state.w2 = reset_into(&b.w2, &state.w2, &r.rho2);
+        let r = self.rho_at(state, input);
+        state.w3 = reset_into(&b.w3, &state.w3, &r.rho3);
+    }
+
+    /// The continuous projection of (34): ŵ̇ removed where θ̂ = ŵ − ρ is at a face and ŵ̇ points out.
+    fn project_rates(b: &EstimateBounds, state: &RateState, r: &Rho, d: RateState) -> RateState {
+        RateState {
+            nu_hat: b.nu_hat.project_rate(&state.nu_hat, &d.nu_hat),
+            w1: b.w1.project_rate(&(state.w1 - r.rho1), &d.w1),
+            w2: b.w2.project_rate(&(state.w2 - r.rho2), &d.w2),
+            w3: b.w3.project_rate(&(state.w3 - r.rho3), &d.w3),
+            ..d
+        }
     }
 
     /// θ̂3 = ŵ3 − ρ3, with the optional floor.
@@ -158,6 +223,7 @@ impl RateLaw for NewScheme {
     /// θ̂1(0) = 0, θ̂2(0) = 0, θ̂3(0) = I_guess like ECAA; otherwise ŵ(0) = 0 would start with a
     /// spurious θ̂2(0) = Λ2 ν2(0).
     fn initial_state(&self, input: &RateInput) -> RateState {
+        let input = &self.limit(input);
         let mut st = RateState { nu_hat: input.rates, ..Default::default() };
         let zero = V3::zeros();
         let e = input.rates - input.command;
@@ -167,40 +233,78 @@ impl RateLaw for NewScheme {
         // With ŵ1 = ρ1 and ŵ2 = ρ2 the bracket S is K1 e + K2 χ (χ(0) = 0 since ν̂ = ν).
         let r = self.rho_at(&st, input);
         st.w3 = self.inertia_guess + r.rho3;
+        if let Some(b) = &self.bounds {
+            self.project_state(b, &mut st, input);
+        }
         st
     }
 
     #[inline]
     fn evaluate(&self, state: &RateState, input: &RateInput) -> (V3, RateState) {
-        let r = self.rho_at(state, input);
-        let tau = -self.theta3(state, &r).component_mul(&r.s);
+        let input = &self.limit(input);
+        let (r, theta3) = self.torque_terms(state, input);
+        let tau = -theta3.component_mul(&r.s);
         let (w1, w2, w3) = self.update(&input.rates, &state.w1, &r);
         let nu_hat = -self.k1.component_mul(&(state.nu_hat - input.command));
-        (tau, RateState { nu_hat, w1, w2, w3, ..Default::default() })
+        let d = RateState { nu_hat, w1, w2, w3, ..Default::default() };
+        match &self.bounds {
+            Some(b) => (tau, Self::project_rates(b, state, &r, d)),
+            None => (tau, d),
+        }
     }
 
     fn sample(&self, state: &mut RateState, input: &RateInput, ts: f64) -> V3 {
+        self.sample_limited(state, input, ts, &Saturation::NONE)
+    }
+
+    /// (33)-(35) sampled, the integrators held on saturated axes, then projected.
+    fn sample_limited(&self, state: &mut RateState, input: &RateInput, ts: f64, saturation: &Saturation) -> V3 {
+        let input = &self.limit(input);
         let (tau, d) = self.evaluate(state, input);
         let nu_hat = super::reference_model_sample(&self.k1, &state.nu_hat, &input.command, ts);
+        let before = *state;
         *state = state.axpy(ts, &d);
         state.nu_hat = nu_hat;
+        hold_saturated(&before, state, saturation);
+        if let Some(b) = &self.bounds {
+            self.project_state(b, state, input);
+        }
         tau
     }
 
     fn estimates(&self, state: &RateState, input: &RateInput) -> Estimates {
+        let input = &self.limit(input);
         let r = self.rho_at(state, input);
         Estimates { w1: state.w1 - r.rho1, w2: state.w2 - r.rho2, w3: state.w3 - r.rho3 }
     }
 
     /// θ̂1 = 0, θ̂3 = I_guess and θ̂2 chosen so that −θ̂3 (K1 e + θ̂2) = τ.
     fn bumpless_state(&self, input: &RateInput, torque: &V3) -> RateState {
+        let input = &self.limit(input);
         let mut st = self.initial_state(input);
         let e = input.rates - input.command;
         st.w2 += -torque.component_div(&self.inertia_guess) - self.k1.component_mul(&e);
         let r = self.rho_at(&st, input);
         st.w3 = self.inertia_guess + r.rho3;
+        if let Some(b) = &self.bounds {
+            self.project_state(b, &mut st, input);
+        }
         st
     }
+
+    fn at_bound(&self, state: &RateState, input: &RateInput) -> Option<AtBound> {
+        let b = self.bounds.as_ref()?;
+        let est = self.estimates(state, input);
+        b.at_bound(&est.w1, &est.w2, &est.w3)
+    }
+}
+
+/// ŵ unchanged when θ̂ = ŵ − ρ is in the box (bit for bit), else ρ + clamp(θ̂), per axis.
+#[inline]
+fn reset_into(b: &Interval, w: &V3, rho: &V3) -> V3 {
+    let theta = w - rho;
+    let clamped = b.clamp(&theta);
+    V3::from_fn(|i, _| if clamped[i] == theta[i] { w[i] } else { rho[i] + clamped[i] })
 }
 
 #[cfg(test)]

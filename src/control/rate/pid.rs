@@ -3,6 +3,11 @@
 //! τ = Î_n ⊙ (−K_p e − K_i ∫e − K_d ė_f), e = ν − ν2d, with ė_f from a first-order filter
 //! ẏ = (e − y)/T_d, ė_f = (e − y)/T_d. Gains are in angular-acceleration units, scaled by the
 //! nominal inertia, so the same K_p gives the same bandwidth as ECAA's K1.
+//!
+//! It is the fallback of the rate-law guard (`control::guard`), so in sampled mode it heals
+//! itself: a non-finite integrator or filter state (a NaN measurement reached it) restarts
+//! from zero and from the error, and a bumpless hand-over never sets the integrator beyond its
+//! limit.
 
 use super::{Estimates, RateInput, RateLaw, RateState, V3};
 
@@ -63,18 +68,28 @@ impl RateLaw for Pid {
         let e = input.rates - input.command;
         let (tau, _) = self.torque(state, &e);
         let lim = self.integral_limit;
-        state.integral = (state.integral + e * ts).map(|x| x.clamp(-lim, lim));
+        state.integral = (state.integral + e * ts).map(|x| if x.is_finite() { x.clamp(-lim, lim) } else { 0.0 });
         let decay = (-ts / self.derivative_filter).exp();
         state.filter = e + (state.filter - e) * decay;
+        state.filter = V3::from_fn(|i, _| if state.filter[i].is_finite() { state.filter[i] } else { e[i] });
         tau
     }
 
-    /// The integrator chosen so that the torque is `torque` (with a zero derivative term).
+    /// The integrator chosen so that the torque is `torque` (with a zero derivative term),
+    /// within the integrator limit (a larger torque is not carried over in full).
     fn bumpless_state(&self, input: &RateInput, torque: &V3) -> RateState {
         let mut st = self.initial_state(input);
         let e = input.rates - input.command;
         let need = -torque.component_div(&self.inertia_nominal) - self.kp.component_mul(&e);
-        st.integral = V3::from_fn(|i, _| if self.ki[i] > 0.0 { need[i] / self.ki[i] } else { 0.0 });
+        let lim = self.integral_limit;
+        st.integral = V3::from_fn(|i, _| {
+            let x = if self.ki[i] > 0.0 { need[i] / self.ki[i] } else { 0.0 };
+            if x.is_finite() {
+                x.clamp(-lim, lim)
+            } else {
+                0.0
+            }
+        });
         st
     }
 
