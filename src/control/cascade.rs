@@ -1,10 +1,10 @@
 //! The full cascade: position PD → thrust and attitude → body-rate command → rate law.
 
-use super::attitude::{filter_sample, rate_command};
+use super::attitude::{filter_sample, rate_command, RateCommand};
 use super::config::ControlConfig;
 use super::frames::Attitude;
 use super::position::virtual_control;
-use super::rate::{RateController, RateInput, RateLaw, RateState};
+use super::rate::{RateController, RateInput, RateLaw, RateState, Saturation};
 use super::thrust::{thrust_and_attitude, DragVelocity, ThrustLimits};
 use super::trajectory::Reference;
 use super::V3;
@@ -93,12 +93,25 @@ impl Cascade {
         }
     }
 
+    /// ν2d for the outer-loop result `o` with the filter at `xi`: the attitude → rate
+    /// conversion with the yaw-rate feed-forward and ν2d within [`ControlConfig::rate_limit`].
+    #[inline]
+    fn rate_command(&self, o: &Outer, m: &Measurement, att: &Attitude, xi: &V3) -> RateCommand {
+        let Some(limit) = &self.config.rate_limit else {
+            return rate_command(&self.config.attitude, &o.attitude_command, o.yaw_rate, &m.euler, att, xi);
+        };
+        let yaw_rate = clamp_finite(o.yaw_rate, limit.z);
+        let mut cmd = rate_command(&self.config.attitude, &o.attitude_command, yaw_rate, &m.euler, att, xi);
+        cmd.rates = V3::from_fn(|i, _| clamp_finite(cmd.rates[i], limit[i]));
+        cmd
+    }
+
     /// The state at t = 0: filter at η2d(0), rate law initialized from ν2(0) and ν2d(0).
     pub fn initial_state(&self, reference: &Reference, m: &Measurement) -> CascadeState {
         let att = Attitude::new(&m.euler);
         let o = self.outer(reference, m, &att);
         let xi = V3::new(o.attitude_command.x, o.attitude_command.y, 0.0);
-        let cmd = rate_command(&self.config.attitude, &o.attitude_command, o.yaw_rate, &m.euler, &att, &xi);
+        let cmd = self.rate_command(&o, m, &att, &xi);
         let input = RateInput { rates: m.rates, command: cmd.rates };
         CascadeState { rate: self.rate.initial_state(&input), attitude_filter: xi }
     }
@@ -118,10 +131,8 @@ impl Cascade {
         att: &Attitude,
         s: &CascadeState,
     ) -> (CascadeOutput, CascadeState) {
-        let att = *att;
-        let o = self.outer(reference, m, &att);
-        let cmd =
-            rate_command(&self.config.attitude, &o.attitude_command, o.yaw_rate, &m.euler, &att, &s.attitude_filter);
+        let o = self.outer(reference, m, att);
+        let cmd = self.rate_command(&o, m, att, &s.attitude_filter);
         let input = RateInput { rates: m.rates, command: cmd.rates };
         let (torque, d_rate) = self.rate.evaluate(&s.rate, &input);
         let out = CascadeOutput {
@@ -147,12 +158,24 @@ impl Cascade {
 
     /// The attitude and rate loops for a (possibly held) outer-loop result.
     pub fn inner_sample(&self, o: &Outer, m: &Measurement, s: &mut CascadeState, ts: f64) -> CascadeOutput {
+        self.inner_sample_limited(o, m, s, ts, &Saturation::NONE)
+    }
+
+    /// [`Self::inner_sample`] with the actuators' saturation of the last sample, on whose axes
+    /// the adaptive laws hold their estimates ([`RateLaw::sample_limited`]).
+    pub fn inner_sample_limited(
+        &self,
+        o: &Outer,
+        m: &Measurement,
+        s: &mut CascadeState,
+        ts: f64,
+        saturation: &Saturation,
+    ) -> CascadeOutput {
         let att = Attitude::new(&m.euler);
         let o = *o;
-        let cmd =
-            rate_command(&self.config.attitude, &o.attitude_command, o.yaw_rate, &m.euler, &att, &s.attitude_filter);
+        let cmd = self.rate_command(&o, m, &att, &s.attitude_filter);
         let input = RateInput { rates: m.rates, command: cmd.rates };
-        let torque = self.rate.sample(&mut s.rate, &input, ts);
+        let torque = self.rate.sample_limited(&mut s.rate, &input, ts, saturation);
         s.attitude_filter = filter_sample(&self.config.attitude, &o.attitude_command, &s.attitude_filter, ts);
         CascadeOutput {
             virtual_control: o.virtual_control,
@@ -166,5 +189,15 @@ impl Cascade {
     /// The rate law's effective estimates at this state (for logs and plots).
     pub fn estimates(&self, s: &CascadeState, rates: &V3, command: &V3) -> super::rate::Estimates {
         self.rate.estimates(&s.rate, &RateInput { rates: *rates, command: *command })
+    }
+}
+
+/// `x` within [−limit, limit]; a non-finite `x` (NaN) gives 0, ±∞ the limit.
+#[inline]
+fn clamp_finite(x: f64, limit: f64) -> f64 {
+    if x.is_nan() {
+        0.0
+    } else {
+        x.clamp(-limit, limit)
     }
 }

@@ -2,9 +2,11 @@
 //! ambiguous, the alternative readings stay selectable here.
 
 use super::attitude::AttitudeGains;
+use super::guard::GuardConfig;
 use super::position::PositionGains;
 use super::rate::{Asmc, Ecaa, NewScheme, Pid, RateController, RateKind};
 use super::thrust::{DragVelocity, ThrustMode, VehicleModel};
+use super::V3;
 
 /// The whole controller configuration.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -24,6 +26,13 @@ pub struct ControlConfig {
     pub max_tilt: Option<f64>,
     /// K_η, T_f, feed-forward of the attitude → rate conversion.
     pub attitude: AttitudeGains,
+    /// Largest |ν2d| per axis (p, q, r), rad/s, applied to ν2d before the rate law and to the
+    /// yaw-rate feed-forward (`None`: the paper's unlimited loop). Flying: PX4's
+    /// MC_ROLLRATE_MAX, MC_PITCHRATE_MAX, MC_YAWRATE_MAX. A non-finite ν2d becomes 0.
+    pub rate_limit: Option<V3>,
+    /// The guard that hands an adaptive rate law over to the PID law (`None`: off, as in the
+    /// paper's study). The pilot runs it; see [`super::guard`].
+    pub guard: Option<GuardConfig>,
     /// Which rate law flies.
     pub rate_kind: RateKind,
     pub ecaa: Ecaa,

@@ -9,13 +9,15 @@
 //!   (Theorem 3.2), the ASMC baseline and a PID baseline,
 //! * [`mixer`]: wrench (u, τ) to quad-X rotor commands.
 //!
-//! [`cascade`] chains them; [`config`] holds every option with the paper-faithful default.
+//! [`cascade`] chains them; [`config`] holds every option with the paper-faithful default;
+//! [`guard`] watches the adaptive rate laws in flight and hands over to the PID law.
 //! All per-axis "matrices" of the attitude loop are diagonal and stored as 3-vectors.
 
 pub mod attitude;
 pub mod cascade;
 pub mod config;
 pub mod frames;
+pub mod guard;
 pub mod mixer;
 pub mod paper_gains;
 pub mod position;
