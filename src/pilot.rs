@@ -3,8 +3,9 @@
 //! cascade (outer loop every `POS_LOOP_HZ`, rate loop every step) → mixer.
 
 use crate::control::cascade::Outer;
+use crate::control::guard::{Guard, Observation};
 use crate::control::mixer::Mixer;
-use crate::control::rate::{RateInput, RateLaw};
+use crate::control::rate::{RateInput, RateKind, RateLaw, Saturation};
 use crate::control::{Cascade, CascadeOutput, CascadeState, Measurement, V3};
 use crate::flight::geofence::{Action as FenceAction, Fence, Zone};
 use crate::flight::mission::{Mission, Progress};
@@ -38,6 +39,11 @@ pub struct Pilot {
     /// What happened that the operator should hear of (plan steps refused), for the shell to
     /// log; drained with [`Pilot::take_notices`].
     notices: Vec<String>,
+    /// The guard on the adaptive rate laws (`control::guard`); once tripped, the PID law flies
+    /// until the next arming or a write of RATE_CTRL.
+    guard: Guard,
+    /// The axes the mixer cut at the last step (the adaptive laws hold their estimates there).
+    saturation: Saturation,
 }
 
 /// The per-step settings of the loop.
@@ -96,11 +102,7 @@ fn fence_limits(p: &ParamStore, fence: &mut Fence) {
 }
 
 fn mixer_of(p: &ParamStore) -> Mixer {
-    Mixer {
-        arm_length: p.get(Param::MIX_ARM_LEN),
-        max_thrust: p.get(Param::MIX_THR_MAX),
-        yaw_moment_ratio: p.get(Param::MIX_YAW_KM),
-    }
+    crate::tuning::mixer(p)
 }
 
 impl Pilot {
@@ -121,6 +123,8 @@ impl Pilot {
             last_measurement: None,
             last_output: None,
             notices: Vec::new(),
+            guard: Guard::default(),
+            saturation: Saturation::NONE,
         }
     }
 
@@ -183,7 +187,7 @@ impl Pilot {
         if self.armed() && FIXED_WHILE_ARMED.contains(&param) && q != self.params.get(param) {
             return Err(format!("{} cannot change while armed", param.name()));
         }
-        let old_kind = self.cascade.config.rate_kind;
+        let flying_kind = self.cascade.rate.kind();
         let mut next = self.params.clone();
         next.set(param, q).map_err(|e| e.to_string())?;
         let config = control_config(&next);
@@ -197,9 +201,15 @@ impl Pilot {
         }
         fence_limits(&self.params, &mut self.flight.fence);
         self.loops = loops_of(&self.params);
-        let new_cascade = Cascade::new(config);
+        let mut new_cascade = Cascade::new(config);
+        // The guard's PID stays until the operator chooses a law (any write of RATE_CTRL).
+        if param == Param::RATE_CTRL {
+            self.guard.reset();
+        } else if self.guard.tripped().is_some() {
+            new_cascade.rate = new_cascade.config.rate_controller_of(RateKind::Pid);
+        }
         if let (Some(state), Some(m), Some(o)) = (self.control.as_mut(), self.last_measurement, self.last_output) {
-            if new_cascade.config.rate_kind != old_kind {
+            if new_cascade.rate.kind() != flying_kind {
                 let input = RateInput { rates: m.rates, command: o.rate_command };
                 state.rate = new_cascade.rate.bumpless_state(&input, &o.torque);
             }
@@ -211,6 +221,7 @@ impl Pilot {
     /// The simulator restarted (its time went backwards): controllers start afresh, the flight
     /// phase and its targets are kept so the flight resumes.
     pub fn simulator_reset(&mut self) {
+        self.release_guard();
         self.control = None;
         self.held_outer = None;
         self.last_time_usec = None;
@@ -233,6 +244,8 @@ impl Pilot {
         }
         let (reference, attitude) = match self.flight.update(t, m) {
             Command::Off => {
+                self.release_guard();
+                self.saturation = Saturation::NONE;
                 self.control = None;
                 self.held_outer = None;
                 self.last_output = None;
@@ -255,14 +268,57 @@ impl Pilot {
             self.steps_since_outer += 1;
         }
         let o = self.held_outer.expect("set above");
-        let c = self.cascade.inner_sample(&o, m, state, ts);
+        let c = self.cascade.inner_sample_limited(&o, m, state, ts, &self.saturation);
+        let c = self.guard_rate_law(c, m, ts);
         self.last_output = Some(c);
         if self.loops.wrench {
+            self.saturation = Saturation::NONE;
             Actuation::Wrench { thrust: c.thrust, torque: c.torque }
         } else {
             let motors = self.mixer.mix(c.thrust, &c.torque);
+            self.saturation = self.mixer.saturation(&c.torque, &motors);
             Actuation::Motors([motors[0], motors[1], motors[2], motors[3]])
         }
+    }
+
+    /// The rate-law guard after one sample with output `c` (`control::guard`): on a trip the
+    /// PID law flies from this sample on, bumplessly, and a STATUSTEXT names the trigger.
+    fn guard_rate_law(&mut self, mut c: CascadeOutput, m: &Measurement, ts: f64) -> CascadeOutput {
+        let (Some(config), Some(state)) = (self.cascade.config.guard, self.control.as_mut()) else { return c };
+        if !self.flight.flying() {
+            self.guard.pause();
+            return c;
+        }
+        let obs = Observation {
+            state: state.rate,
+            input: RateInput { rates: m.rates, command: c.rate_command },
+            torque: c.torque,
+            saturation: self.saturation,
+        };
+        let pid = &self.cascade.config.pid;
+        if let Some(h) = self.guard.supervise(&config, &mut self.cascade.rate, pid, &mut state.rate, &obs, ts) {
+            c.torque = h.torque;
+            self.flight.notice(h.trip.notice(h.from), true);
+        }
+        c
+    }
+
+    /// Releases a tripped guard: the configured rate law flies again (a new flight).
+    fn release_guard(&mut self) {
+        if self.guard.tripped().is_some() {
+            self.cascade.rate = self.cascade.config.rate_controller();
+        }
+        self.guard.reset();
+    }
+
+    /// The guard's trip, while the PID law flies because of it.
+    pub fn rate_guard_trip(&self) -> Option<crate::control::guard::Trip> {
+        self.guard.tripped()
+    }
+
+    /// The rate law flying now (RATE_CTRL's, or PID after a guard trip).
+    pub fn rate_law(&self) -> RateKind {
+        self.cascade.rate.kind()
     }
 
     /// Sets where home is (paper frame).

@@ -1,7 +1,9 @@
 //! Glue between the parameter registry and the controller configuration: which parameter sets
 //! which field of [`ControlConfig`].
 
-use crate::control::rate::{AsmcLaw, Chi, Drho3, RateKind};
+use crate::control::guard::GuardConfig;
+use crate::control::mixer::Mixer;
+use crate::control::rate::{AsmcBounds, AsmcLaw, Chi, Drho3, EstimateBounds, Interval, RateKind};
 use crate::control::thrust::{DragVelocity, ThrustMode};
 use crate::control::{ControlConfig, V3};
 use crate::params::{Param, ParamStore};
@@ -77,7 +79,46 @@ pub fn control_config(s: &ParamStore) -> ControlConfig {
     c.model.drag = s.get(P::VEH_DRAG);
     c.model.gravity = s.get(P::VEH_GRAVITY);
     c.max_tilt = Some(s.get(P::MPC_TILTMAX_AIR).to_radians());
+    safety_limits(s, &mut c);
     c
+}
+
+/// The airframe's mixer as the parameters describe it.
+pub fn mixer(s: &ParamStore) -> Mixer {
+    Mixer {
+        arm_length: s.get(P::MIX_ARM_LEN),
+        max_thrust: s.get(P::MIX_THR_MAX),
+        yaw_moment_ratio: s.get(P::MIX_YAW_KM),
+    }
+}
+
+/// The flying safety limits of the rate loop (issue 9): ν2d clamped to PX4's MC_*RATE_MAX, the
+/// adaptive estimates projected onto their boxes (AC_BOUND_EN), the rate-law guard
+/// (AC_GUARD_EN). README "Safety limits of the rate loop" justifies the boxes.
+fn safety_limits(s: &ParamStore, c: &mut ControlConfig) {
+    let rate_max = axes(s, [P::MC_ROLLRATE_MAX, P::MC_PITCHRATE_MAX, P::MC_YAWRATE_MAX]).map(f64::to_radians);
+    c.rate_limit = Some(rate_max);
+    if flag(s, P::AC_BOUND_EN) {
+        let (inertia, range) = (axes(s, [P::AC_I_X, P::AC_I_Y, P::AC_I_Z]), s.get(P::AC_I_RANGE));
+        // The largest angular acceleration the rotors give the guessed airframe, and any
+        // airframe of the inertia range [I/k, k I].
+        let authority = mixer(s).torque_authority().component_div(&inertia);
+        let bounds = EstimateBounds {
+            w1: Interval::symmetric(V3::repeat(s.get(P::AC_W1_MAX))),
+            w2: Interval::symmetric(optional(s.get(P::AC_W2_MAX)).map_or(authority, V3::repeat)),
+            w3: Interval::within_factor(inertia, range),
+            nu_hat: Interval::symmetric(rate_max),
+        };
+        c.ecaa.bounds = Some(bounds);
+        c.new_scheme.bounds = Some(bounds);
+        let gain_max = optional(s.get(P::ASMC_K_MAX)).map_or(authority * range, V3::repeat);
+        c.asmc.bounds = Some(AsmcBounds { gain_max, rates: bounds.nu_hat });
+    }
+    c.guard = flag(s, P::AC_GUARD_EN).then(|| GuardConfig {
+        error_threshold: s.get(P::AC_GUARD_ERR),
+        error_time: s.get(P::AC_GUARD_ERR_T),
+        bound_time: s.get(P::AC_GUARD_BND_T),
+    });
 }
 
 #[cfg(test)]
@@ -151,7 +192,13 @@ mod tests {
                 RateKind::Ecaa => expect.new_scheme = got.new_scheme,
                 _ => expect.ecaa = got.ecaa,
             }
-            expect.max_tilt = got.max_tilt; // a flying limit, not part of the paper
+            // Flying limits, not part of the paper.
+            expect.max_tilt = got.max_tilt;
+            expect.rate_limit = got.rate_limit;
+            expect.guard = got.guard;
+            expect.ecaa.bounds = got.ecaa.bounds;
+            expect.new_scheme.bounds = got.new_scheme.bounds;
+            expect.asmc.bounds = got.asmc.bounds;
             assert_eq!(got, expect, "{file}");
         }
     }

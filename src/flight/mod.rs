@@ -391,7 +391,9 @@ impl Flight {
         !self.events.is_empty()
     }
 
-    fn notice(&mut self, text: String, warning: bool) {
+    /// Queues a STATUSTEXT for the ground stations (severity warning when `warning`); the
+    /// pilot's rate-law guard announces through it too.
+    pub fn notice(&mut self, text: String, warning: bool) {
         self.events.push(Event::Notice { text, warning });
     }
 

@@ -155,4 +155,17 @@ parameters! {
     COM_RC_LOSS_T: Real32, 0.5, 0.0, 35.0, "s", "Sticks older than this (wall time, scaled by the speed factor) count as lost: hold";
     COM_FAIL_ACT_T: Real32, 5.0, 0.0, 25.0, "s", "After losing the sticks: hold this long, then take NAV_RC_ACT";
     NAV_RC_ACT: Int32, 2.0, 0.0, 3.0, "", "Stick loss: 0 keep holding, 1 hold, 2 return, 3 land";
+    // Rate limits, adaptive-law bounds and the rate-law guard (issue 9).
+    MC_ROLLRATE_MAX: Real32, 220.0, 10.0, 1800.0, "deg/s", "Largest roll-rate set point (p of nu2d, clamped before the rate law)";
+    MC_PITCHRATE_MAX: Real32, 220.0, 10.0, 1800.0, "deg/s", "Largest pitch-rate set point (q of nu2d)";
+    MC_YAWRATE_MAX: Real32, 200.0, 10.0, 1800.0, "deg/s", "Largest yaw-rate set point (r of nu2d and the yaw-rate feed-forward)";
+    AC_BOUND_EN: Int32, 1.0, 0.0, 1.0, "", "Projection of the adaptive estimates (ECAA, new scheme, ASMC) onto their bounds: 1 on, 0 off (the paper's laws)";
+    AC_W1_MAX: Real32, 2.0, 0.01, 100.0, "", "Bound on |w1 estimate| (any rigid body has |w1| <= 1)";
+    AC_W2_MAX: Real32, 0.0, 0.0, 1e4, "rad/s^2", "Bound on |w2 estimate| (0 = the rotors' torque authority over the inertia guess AC_I, per axis)";
+    AC_I_RANGE: Real32, 4.0, 1.0, 100.0, "", "Inertia estimate w3 bounded to [AC_I / k, k AC_I] for this k";
+    ASMC_K_MAX: Real32, 0.0, 0.0, 1e4, "rad/s^2", "Bound on the ASMC switching gain (0 = the rotors' torque authority over the smallest inertia AC_I / AC_I_RANGE)";
+    AC_GUARD_EN: Int32, 1.0, 0.0, 1.0, "", "Rate-law guard: 1 an adaptive law that misbehaves hands over to PID in flight, 0 off";
+    AC_GUARD_ERR: Real32, 2.0, 0.1, 100.0, "rad/s", "Guard: rate-tracking error max|nu - nu2d| that counts as lost tracking";
+    AC_GUARD_ERR_T: Real32, 2.0, 0.0, 60.0, "s", "Guard: how long the tracking error may stay above AC_GUARD_ERR";
+    AC_GUARD_BND_T: Real32, 1.0, 0.0, 60.0, "s", "Guard: how long an adaptive estimate may stay at its bound";
 }
