@@ -278,6 +278,10 @@ proptest! {
                         prop_assert!(ok, "actuation {act:?}");
                         if let Some(o) = pilot.last_output {
                             prop_assert!(finite(&o.torque) && o.thrust.is_finite() && finite(&o.rate_command), "{o:?}");
+                            let p = pilot.params();
+                            let max = [Param::MC_ROLLRATE_MAX, Param::MC_PITCHRATE_MAX, Param::MC_YAWRATE_MAX]
+                                .map(|m| p.get(m).to_radians() + 1e-9);
+                            prop_assert!(o.rate_command.iter().zip(max).all(|(r, m)| r.abs() <= m), "ν2d {}", o.rate_command);
                         }
                     }
                 }

@@ -613,11 +613,14 @@ impl Flight {
                 return self.advance(t, m);
             }
             let target = hold.unwrap_or(m.position);
+            // The heading to hold: the vehicle's own when the hold begins (not the one of the
+            // offboard entry, which a yaw-rate stream has long left).
+            let yaw = if hold.is_none() { m.euler.z } else { yaw };
             if hold.is_none() {
                 if setpoint.is_some() {
                     self.offboard_lost(true, t, m);
                 }
-                self.phase = Phase::Offboard { setpoint: None, last, guided, hold: Some(target), yaw: m.euler.z };
+                self.phase = Phase::Offboard { setpoint: None, last, guided, hold: Some(target), yaw };
             }
             return Command::Track(Reference::hold(target, yaw));
         };
