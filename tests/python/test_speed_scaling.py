@@ -1,7 +1,7 @@
 """Client timeouts scale with the simulation speed, as PX4's SITL scales them: MAVSDK streams
 offboard set points 20 times per *wall* second, so at `--speed max` (more than 100x here) they
 arrive several simulated seconds apart, far past COM_OF_LOSS_T = 1 s. The autopilot measures
-the speed factor and multiplies the timeout by it, so the whole commanded leg (200 m at 5 m/s
+the speed factor and multiplies the timeout by it, so the whole commanded leg (1 km at 5 m/s
 north) is flown in OFFBOARD, without a stop and without the offboard-loss failsafe.
 """
 
@@ -21,7 +21,7 @@ from conftest import AUTOPILOT_BIN, SITL_BIN
 pytestmark = pytest.mark.timeout(240)
 
 INSTANCE = 48
-LEG_NORTH = 200.0  # m
+LEG_NORTH = 1000.0  # m: 200 s simulated, over a second of wall time even at 150x
 SPEED = 5.0  # m/s north
 TAKEOFF = 5.0
 
