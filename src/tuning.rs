@@ -92,7 +92,7 @@ pub fn mixer(s: &ParamStore) -> Mixer {
     }
 }
 
-/// The flying safety limits of the rate loop (issue 9): ν2d clamped to PX4's MC_*RATE_MAX, the
+/// The flying safety limits of the rate loop: ν2d clamped to PX4's MC_*RATE_MAX, the
 /// adaptive estimates projected onto their boxes (AC_BOUND_EN), the rate-law guard
 /// (AC_GUARD_EN). README "Safety limits of the rate loop" justifies the boxes.
 fn safety_limits(s: &ParamStore, c: &mut ControlConfig) {

@@ -155,7 +155,7 @@ parameters! {
     COM_RC_LOSS_T: Real32, 0.5, 0.0, 35.0, "s", "Sticks older than this (wall time, scaled by the speed factor) count as lost: hold";
     COM_FAIL_ACT_T: Real32, 5.0, 0.0, 25.0, "s", "After losing the sticks: hold this long, then take NAV_RC_ACT";
     NAV_RC_ACT: Int32, 2.0, 0.0, 3.0, "", "Stick loss: 0 keep holding, 1 hold, 2 return, 3 land";
-    // Input limits, failsafes and command authority (issue 9).
+    // Input limits, failsafes and command authority.
     MPC_XY_VEL_MAX: Real32, 12.0, 0.5, 20.0, "m/s", "Largest horizontal speed of an offboard velocity set point (faster ones are clamped)";
     COM_OBL_RC_ACT: Int32, 0.0, 0.0, 7.0, "", "Offboard loss: 0 position, 1 altitude, 2 manual, 5 hold (all hold, then land after COM_OBL_LAND_T), 3 return, 4 land, 6 terminate, 7 disarm (both flown as land)";
     NAV_DLL_ACT: Int32, 0.0, 0.0, 6.0, "", "Ground-station link loss: 0 off, 1 hold, 2 return, 3 land, 5 terminate, 6 lockdown (both flown as land)";
@@ -164,12 +164,12 @@ parameters! {
     SYSID_MYGCS: Int32, 255.0, 1.0, 255.0, "", "The ground station's system id allowed to command when SYSID_ENFORCE is 1";
     SYSID_MYGCS_2: Int32, 0.0, 0.0, 255.0, "", "A second allowed ground-station system id (0 = none)";
     SYSID_MYGCS_3: Int32, 0.0, 0.0, 255.0, "", "A third allowed ground-station system id (0 = none)";
-    // Battery failsafe (issue 9), PX4's names, defaults and ranges.
+    // Battery failsafe, PX4's names, defaults and ranges.
     COM_LOW_BAT_ACT: Int32, 0.0, 0.0, 3.0, "", "Battery failsafe: 0 warning, 1 return at critical, 2 land at critical, 3 return at critical and land at emergency";
     BAT_LOW_THR: Real32, 0.15, 0.12, 0.5, "", "Low battery level, fraction of the capacity left: warning";
     BAT_CRIT_THR: Real32, 0.07, 0.05, 0.25, "", "Critical battery level, fraction left: COM_LOW_BAT_ACT acts";
     BAT_EMERGEN_THR: Real32, 0.05, 0.03, 0.1, "", "Emergency battery level, fraction left: land (COM_LOW_BAT_ACT 2, 3)";
-    // Rate limits, adaptive-law bounds and the rate-law guard (issue 9).
+    // Rate limits, adaptive-law bounds and the rate-law guard.
     MC_ROLLRATE_MAX: Real32, 220.0, 10.0, 1800.0, "deg/s", "Largest roll-rate set point (p of nu2d, clamped before the rate law)";
     MC_PITCHRATE_MAX: Real32, 220.0, 10.0, 1800.0, "deg/s", "Largest pitch-rate set point (q of nu2d)";
     MC_YAWRATE_MAX: Real32, 200.0, 10.0, 1800.0, "deg/s", "Largest yaw-rate set point (r of nu2d and the yaw-rate feed-forward)";

@@ -15,8 +15,8 @@
 //! and keeps the Lyapunov argument: with Θ a box and Γ diagonal, the clamp is also the
 //! projection in the Γ⁻¹-weighted norm of V (eqs 28, 36), so it never increases
 //! (θ̂ − θ)ᵀ Γ⁻¹ (θ̂ − θ), and V̇ ≤ (the paper's bound) still holds. Outside Θ it stops the
-//! run-away that an absurd set point or measurement drives (issue 9: ŵ3 reached 1e74 after one
-//! yaw-rate set point of 3.4e38 rad/s).
+//! run-away that an absurd set point or measurement drives (in the hostile-input campaign
+//! ŵ3 reached 1e74 after one yaw-rate set point of 3.4e38 rad/s).
 //!
 //! A non-finite estimate (an infinite or NaN input reached the law) is put back to its nominal
 //! value, so the law can fly on once the input is finite again; the rate-law guard
