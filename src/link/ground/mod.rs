@@ -7,12 +7,16 @@
 //! * [`setpoints`]: the offboard set-point messages;
 //! * [`services`]: TIMESYNC, MAVLink FTP (refused: no files) and the log protocol (no logs);
 //! * [`signing`]: MAVLink 2 signing (the key, the check of every frame, SETUP_SIGNING);
+//! * [`mission`], [`sticks`]: the mission protocol and manual control;
+//! * [`authority`]: SYSID_ENFORCE, who may command (checked before any handler);
+//! * [`refusals`]: where a refusal's STATUSTEXT goes (the client that asked, rate-limited);
 //! * telemetry builders live in [`crate::link::telemetry`].
 //!
 //! Rules every handler keeps, because clients wait seconds for their timeouts otherwise:
 //!
 //! * every request gets its answer or the protocol's own refusal at once (COMMAND_ACK
-//!   DENIED/FAILED/UNSUPPORTED, PARAM_VALUE with the old value), plus a STATUSTEXT saying why;
+//!   DENIED/FAILED/UNSUPPORTED, PARAM_VALUE with the old value), plus a STATUSTEXT saying why
+//!   ([`refuse`]) for the client that sent it;
 //! * frames addressed to another system or component are ignored (target 0 means everyone;
 //!   this vehicle is system 1, component 1);
 //! * arming and mode changes are followed by a HEARTBEAT, so clients that decide their next
