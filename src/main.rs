@@ -218,6 +218,7 @@ fn run_options(v: &VehicleArgs, plant: std::net::SocketAddr) -> anyhow::Result<r
             .clone()
             .unwrap_or_else(|| params_dir.join(format!("signing-{}.key", v.instance))),
         lockstep_cpu: None,
+        replay: None,
     })
 }
 

@@ -13,11 +13,13 @@ use crate::flight::plan::Plan;
 use crate::link::ground::mission::{self, PlanFiles};
 use crate::link::ground::outbox::status_text;
 use crate::link::ground::{signing, Effect, GroundStation, Outbox};
-use crate::link::io::{Inbound, Io, IoConfig};
+use crate::link::io::{Io, IoConfig};
 use crate::link::personality::Personality;
 use crate::link::sim::{SimEvent, SimLink};
 use crate::params::ParamStore;
 use crate::pilot::Pilot;
+use crate::replay::journal::{Input, Stamped};
+use crate::replay::{Recorder, Script};
 use crate::steplog::StepLog;
 use hil::geo::Home;
 use hil::transport::SpinMode;
@@ -64,6 +66,8 @@ pub struct RunOptions {
     /// plant always spin. `None`: the OS places it, and spinning is decided as
     /// [`SpinMode::Auto`] does.
     pub lockstep_cpu: Option<usize>,
+    /// Replay this journal ([`crate::replay`]) instead of opening the ground-station links.
+    pub replay: Option<Script>,
 }
 
 /// A line on stdout; a closed stdout (the reader went away) is not an error of the flight.
@@ -106,10 +110,17 @@ impl Pending {
 
     /// Hands frames, effects and log lines over when due (`now`: replies waiting, or the loop
     /// is not spinning and would only add latency by holding them).
-    fn flush(&mut self, io: &Io, ground: &mut GroundStation, pilot: &mut Pilot, now: bool) {
+    fn flush(&mut self, io: Option<&Io>, ground: &mut GroundStation, pilot: &mut Pilot, now: bool) {
         for line in self.outbox.log.drain(..) {
             tracing::warn!("autopilot: {line}");
         }
+        let Some(io) = io else {
+            // A replay: nobody to send to, and file work was done by the flight replayed (its
+            // outcomes are in the journal).
+            self.outbox.effects.clear();
+            self.outbox.frames.clear();
+            return;
+        };
         for effect in self.outbox.effects.drain(..) {
             if let Err(effect) = io.effect(effect) {
                 let refused = match effect {
@@ -203,7 +214,14 @@ impl SpeedGauge {
 /// The lockstep thread's state.
 struct Vehicle {
     sim: SimLink,
-    io: Io,
+    /// The ground-station links; none in a replay.
+    io: Option<Io>,
+    /// The inputs from outside the plant, recorded while the flight log wants them.
+    journal: Option<Recorder>,
+    /// The journal being replayed.
+    script: Option<Script>,
+    /// Lockstep steps run.
+    steps: u64,
     estimator: GroundTruth,
     pilot: Pilot,
     ground: GroundStation,
@@ -237,7 +255,38 @@ impl Vehicle {
             out.log.extend(self.pilot.take_notices());
         }
         self.pending.add(out, false);
+        self.steps += 1;
+        self.replay_due();
         !max_time.is_some_and(|m| time_usec as f64 * 1e-6 >= m)
+    }
+
+    /// Takes one input from outside the plant (live, or from the journal being replayed),
+    /// recording it when a journal is kept.
+    fn take_input(&mut self, stamped: Stamped) -> Outbox {
+        if let Some(journal) = self.journal.as_mut() {
+            journal.record(self.steps, self.sim_time_usec, &stamped);
+        }
+        self.ground.clock = stamped.clock;
+        match stamped.input {
+            Input::Frame(f) => self.ground.handle(&mut self.pilot, f),
+            Input::ParamsSaved { result, ack } => self.ground.params_saved(result, ack),
+            Input::ParamsLoaded { result, ack } => self.ground.params_loaded(&mut self.pilot, result, ack),
+            Input::PlanSaved { result } => self.ground.plan_saved(result),
+            Input::SigningSet { result, route } => signing::key_stored(result, route),
+            Input::Tick => self.ground.tick(stamped.clock),
+            Input::SpeedFactor(factor) => {
+                self.pilot.set_speed_factor(factor);
+                Outbox::default()
+            }
+        }
+    }
+
+    /// In a replay, the journal's inputs due after the steps run so far.
+    fn replay_due(&mut self) {
+        while let Some(input) = self.script.as_mut().and_then(|s| s.next_due(self.steps)) {
+            let out = self.take_input(input);
+            self.pending.add(out, true);
+        }
     }
 
     fn event(&mut self, severity: MavSeverity, text: &str, log: &str) {
@@ -249,27 +298,30 @@ impl Vehicle {
 
     /// Everything the I/O thread has brought.
     fn serve_ground_stations(&mut self) {
-        while let Ok(inbound) = self.io.inbox.try_recv() {
-            let out = match inbound {
-                Inbound::Frame(f) => self.ground.handle(&mut self.pilot, f),
-                Inbound::ParamsSaved { result, ack } => self.ground.params_saved(result, ack),
-                Inbound::ParamsLoaded { result, ack } => self.ground.params_loaded(&mut self.pilot, result, ack),
-                Inbound::PlanSaved { result } => self.ground.plan_saved(result),
-                Inbound::SigningSet { result, route } => signing::key_stored(result, route),
-            };
+        while let Some(inbound) = self.io.as_mut().and_then(|io| io.inbox.try_recv().ok()) {
+            let out = self.take_input(Stamped { clock: self.ground.clock, input: Input::from(inbound) });
             self.pending.add(out, true);
         }
     }
 
-    /// Wall-clock work: the mission transfer's retries and timeouts, the speed factor.
+    /// Wall-clock work: the mission transfer's retries and timeouts, the speed factor (in a
+    /// replay, both come from the journal).
     fn wall_clock(&mut self, started: Instant, speed: &mut SpeedGauge) {
+        if self.script.is_some() {
+            return;
+        }
         let now = Instant::now();
-        let ticked = self.ground.tick(now.duration_since(started));
+        let clock = now.duration_since(started);
+        let ticked = self.ground.tick(clock);
         if !ticked.is_empty() {
+            if let Some(journal) = self.journal.as_mut() {
+                journal.record(self.steps, self.sim_time_usec, &Stamped { clock, input: Input::Tick });
+            }
             self.pending.add(ticked, true);
         }
         if let Some(factor) = speed.sample(now, self.sim_time_usec) {
-            self.pilot.set_speed_factor(factor);
+            let out = self.take_input(Stamped { clock, input: Input::SpeedFactor(factor) });
+            self.pending.add(out, false);
         }
     }
 
@@ -288,7 +340,7 @@ impl Vehicle {
     }
 
     fn flush(&mut self, now: bool) {
-        self.pending.flush(&self.io, &mut self.ground, &mut self.pilot, now);
+        self.pending.flush(self.io.as_ref(), &mut self.ground, &mut self.pilot, now);
     }
 }
 
@@ -304,50 +356,64 @@ fn remove_stale_saves(opts: &RunOptions) {
     }
 }
 
+impl Vehicle {
+    /// Connects to the plant, opens the ground-station links (not in a replay) and sets the
+    /// vehicle up from the options.
+    fn start(opts: &mut RunOptions) -> anyhow::Result<Self> {
+        remove_stale_saves(opts);
+        let spin = if opts.lockstep_cpu.is_some() { SpinMode::Always } else { SpinMode::Auto };
+        let mut sim = SimLink::connect(opts.plant, spin)
+            .map_err(|e| anyhow::anyhow!("the simulator link to {}: {e}", opts.plant))?;
+        let script = opts.replay.take();
+        let io = if script.is_some() {
+            None
+        } else {
+            let (waker, signing_key_file) = (Arc::new(sim.waker()?), opts.signing_key_file.clone());
+            Some(Io::start(IoConfig { instance: opts.instance, system_id: 1, waker, signing_key_file })?)
+        };
+        // After the I/O thread has started, so that only this thread is pinned.
+        if let Some(cpu) = opts.lockstep_cpu {
+            hil::transport::pin_to_cpu(cpu)
+                .map_err(|e| anyhow::anyhow!("pinning the lockstep thread to CPU {cpu}: {e}"))?;
+        }
+        let links = io.as_ref().map_or_else(|| "none (a replay)".to_string(), |io| io.endpoints.join(", "));
+        say(&format!("autopilot: simulator {} (from {}), GCS links {links}", opts.plant, sim.local_addr()?));
+        let log = opts.log.as_deref().map(StepLog::create).transpose()?;
+        let files = PlanFiles { dir: opts.plans_dir.clone(), instance: opts.instance };
+        let plans = files.load().map_err(|e| anyhow::anyhow!("stored plan {e} (fix or delete the file)"))?;
+        let mut v = Vehicle {
+            sim,
+            io,
+            journal: None,
+            script,
+            steps: 0,
+            estimator: GroundTruth::new(opts.home),
+            pilot: Pilot::new(opts.params.clone(), opts.plan.clone()),
+            ground: GroundStation::new(opts.personality, opts.home, opts.params_file.clone()),
+            log,
+            pending: Pending::new(),
+            span: Span::default(),
+            sim_time_usec: 0,
+        };
+        v.ground.unix_start_usec = unix_time_usec();
+        v.pilot.set_conventions(opts.personality.conventions());
+        mission::install_all(&mut v.ground, &mut v.pilot, plans, files);
+        v.replay_due();
+        Ok(v)
+    }
+}
+
 /// Runs until `stop` is set, `max_time` of simulated time has passed, or `plant_gone` says the
 /// plant process (when we started it) has exited.
-pub fn run(opts: RunOptions, stop: Arc<AtomicBool>, mut plant_gone: impl FnMut() -> bool) -> anyhow::Result<()> {
-    remove_stale_saves(&opts);
-    let spin = if opts.lockstep_cpu.is_some() { SpinMode::Always } else { SpinMode::Auto };
-    let mut sim =
-        SimLink::connect(opts.plant, spin).map_err(|e| anyhow::anyhow!("the simulator link to {}: {e}", opts.plant))?;
-    let (waker, signing_key_file) = (Arc::new(sim.waker()?), opts.signing_key_file.clone());
-    let io = Io::start(IoConfig { instance: opts.instance, system_id: 1, waker, signing_key_file })?;
-    // After the I/O thread has started, so that only this thread is pinned.
-    if let Some(cpu) = opts.lockstep_cpu {
-        hil::transport::pin_to_cpu(cpu)
-            .map_err(|e| anyhow::anyhow!("pinning the lockstep thread to CPU {cpu}: {e}"))?;
-    }
-    say(&format!(
-        "autopilot: simulator {} (from {}), GCS links {}",
-        opts.plant,
-        sim.local_addr()?,
-        io.endpoints.join(", ")
-    ));
-    let log = opts.log.as_deref().map(StepLog::create).transpose()?;
-    let files = PlanFiles { dir: opts.plans_dir.clone(), instance: opts.instance };
-    let plans = files.load().map_err(|e| anyhow::anyhow!("stored plan {e} (fix or delete the file)"))?;
-    let mut v = Vehicle {
-        sim,
-        io,
-        estimator: GroundTruth::new(opts.home),
-        pilot: Pilot::new(opts.params, opts.plan),
-        ground: GroundStation::new(opts.personality, opts.home, opts.params_file.clone()),
-        log,
-        pending: Pending::new(),
-        span: Span::default(),
-        sim_time_usec: 0,
-    };
-    v.ground.unix_start_usec = unix_time_usec();
-    v.pilot.set_conventions(opts.personality.conventions());
-    mission::install_all(&mut v.ground, &mut v.pilot, plans, files);
+pub fn run(mut opts: RunOptions, stop: Arc<AtomicBool>, mut plant_gone: impl FnMut() -> bool) -> anyhow::Result<()> {
+    let mut v = Vehicle::start(&mut opts)?;
     let started = Instant::now();
     let mut speed = SpeedGauge::default();
     let mut last_wall_heartbeat = Instant::now() - WALL_HEARTBEAT * 2;
     while !stop.load(Ordering::Relaxed) {
         v.wall_clock(started, &mut speed);
-        let inbox = &v.io.inbox;
-        let event = v.sim.poll(&mut v.estimator, POLL_TIMEOUT, || !inbox.is_empty());
+        let inbox = v.io.as_ref().map(|io| &io.inbox);
+        let event = v.sim.poll(&mut v.estimator, POLL_TIMEOUT, || inbox.is_some_and(|i| !i.is_empty()));
         match event {
             SimEvent::Step { time_usec } => {
                 if !v.step(time_usec, opts.max_time) {
@@ -384,7 +450,7 @@ pub fn run(opts: RunOptions, stop: Arc<AtomicBool>, mut plant_gone: impl FnMut()
     v.flush(true);
     v.span.report();
     let c = v.sim.counters;
-    let (received, malformed, sent, dropped) = v.io.counters.snapshot();
+    let (received, malformed, sent, dropped) = v.io.as_ref().map_or((0, 0, 0, 0), |io| io.counters.snapshot());
     tracing::info!(
         "autopilot: stopped; steps {}, duplicate steps {}, stale steps {}, malformed sim datagrams {}, foreign {}, \
          simulator resets {}, GCS frames in {received}, malformed GCS datagrams {malformed}, frames out {sent}, dropped {dropped}",
@@ -395,7 +461,12 @@ pub fn run(opts: RunOptions, stop: Arc<AtomicBool>, mut plant_gone: impl FnMut()
         c.foreign,
         c.resets
     );
-    v.io.shutdown();
+    if let Some(io) = v.io.take() {
+        io.shutdown();
+    }
+    if let Some(left) = v.script.as_ref().map(Script::len).filter(|&n| n > 0) {
+        tracing::warn!("autopilot: replay ended with {left} journal inputs not yet due (the log runs longer)");
+    }
     if let Some(log) = v.log {
         log.finish()?;
     }
