@@ -22,3 +22,4 @@ pub mod pilot;
 pub mod runtime;
 pub mod steplog;
 pub mod tuning;
+pub mod ulog;
