@@ -23,3 +23,4 @@ pub mod replay;
 pub mod runtime;
 pub mod steplog;
 pub mod tuning;
+pub mod ulog;
