@@ -209,7 +209,10 @@ impl<'a> Reader<'a> {
         let command = MavCmd::from_u16(self.u16()?).ok_or(JournalError::Bad("command"))?;
         Ok(PendingAck { route, command, target: (self.u8()?, self.u8()?) })
     }
-    fn outcome<T>(&mut self, ok: impl FnOnce(&mut Self) -> Result<T, JournalError>) -> Result<Result<T, String>, JournalError> {
+    fn outcome<T>(
+        &mut self,
+        ok: impl FnOnce(&mut Self) -> Result<T, JournalError>,
+    ) -> Result<Result<T, String>, JournalError> {
         match self.u8()? {
             1 => Ok(Ok(ok(self)?)),
             0 => Ok(Err(self.text()?)),
@@ -361,7 +364,12 @@ mod tests {
     fn a_frame_comes_back_as_the_same_message_from_the_same_peer() {
         let mut param_id = [0u8; 16];
         param_id[..8].copy_from_slice(b"RATE_CTR");
-        let msg = MavMessage::PARAM_SET(PARAM_SET_DATA { param_value: 2.0, target_system: 1, param_id: param_id.into(), ..Default::default() });
+        let msg = MavMessage::PARAM_SET(PARAM_SET_DATA {
+            param_value: 2.0,
+            target_system: 1,
+            param_id: param_id.into(),
+            ..Default::default()
+        });
         let header = MavHeader { system_id: 255, component_id: 190, sequence: 7 };
         let input = Input::Frame(Incoming::message(route(), header, msg.clone()));
         let Input::Frame(incoming) = round_trip(&input) else { panic!() };
@@ -387,7 +395,11 @@ mod tests {
             item: Some((4, 0)),
         };
         let inputs = [
-            Input::Frame(Incoming { route: route(), header: unknown.header, payload: Payload::UnknownCommand(unknown) }),
+            Input::Frame(Incoming {
+                route: route(),
+                header: unknown.header,
+                payload: Payload::UnknownCommand(unknown),
+            }),
             Input::ParamsSaved { result: Ok(()), ack },
             Input::ParamsSaved { result: Err("disk full".into()), ack },
             Input::ParamsLoaded { result: Ok(params.clone()), ack },

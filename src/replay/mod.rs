@@ -15,6 +15,7 @@
 //! at boot (`SDLOG_MODE` 1 or 2) so that nothing before it is missing.
 
 pub mod journal;
+pub mod recording;
 
 use crate::link::io::Inbound;
 use journal::{Input, Stamped};
