@@ -131,6 +131,22 @@ struct ReproArgs {
     no_csv: bool,
 }
 
+/// `autopilot replay`'s options.
+#[derive(clap::Args)]
+struct ReplayArgs {
+    /// The flight's ULog, logged from boot (SDLOG_MODE 1 or 2) by `autopilot sim`.
+    log: PathBuf,
+    /// Where the replay writes its own log (and CSVs when the flight wrote them).
+    #[arg(long, value_name = "DIR", default_value = "replay")]
+    out: PathBuf,
+    /// Fly the replay as instance N (ports of N) [default: the flight's instance].
+    #[arg(long)]
+    instance: Option<u16>,
+    /// Real time x N, or `max`: the replay is the same at any speed.
+    #[arg(long, default_value = "max")]
+    speed: String,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// The whole SITL: start the plant process and fly it (ready for a ground station).
@@ -155,6 +171,8 @@ enum Command {
     },
     /// Reproduce the paper's simulation study in process (Tables 2-5, Figures 3-12).
     Repro(ReproArgs),
+    /// Fly a logged `autopilot sim` flight again from its ULog, and check that it is the same.
+    Replay(ReplayArgs),
 }
 
 #[derive(Subcommand)]
@@ -219,7 +237,21 @@ fn run_options(v: &VehicleArgs, plant: std::net::SocketAddr) -> anyhow::Result<r
             .unwrap_or_else(|| params_dir.join(format!("signing-{}.key", v.instance))),
         lockstep_cpu: None,
         replay: None,
+        log_info: start_info(v)?,
     })
+}
+
+/// How this flight was started, for the flight log's header (a replay reads it): the command
+/// line and the text of the files it names that are not logged otherwise.
+fn start_info(v: &VehicleArgs) -> anyhow::Result<Vec<(String, String)>> {
+    use autopilot::replay::recording::info;
+    let args: Vec<String> = std::env::args().collect();
+    let mut out = vec![(info::ARGS.to_string(), serde_json::to_string(&args)?)];
+    if let Some(plan) = &v.plan {
+        let text = std::fs::read_to_string(plan).map_err(|e| anyhow::anyhow!("--plan {}: {e}", plan.display()))?;
+        out.push((info::PLAN.to_string(), text));
+    }
+    Ok(out)
 }
 
 fn stop_flag() -> anyhow::Result<Arc<AtomicBool>> {
@@ -275,13 +307,24 @@ fn bench(what: BenchKind) -> anyhow::Result<()> {
 }
 
 fn sim(vehicle: VehicleArgs, a: SimArgs) -> anyhow::Result<()> {
+    sim_with(vehicle, a, |_| {})
+}
+
+/// `sim`, with the options adjusted by `adjust` before the flight.
+fn sim_with(vehicle: VehicleArgs, a: SimArgs, adjust: impl FnOnce(&mut runtime::RunOptions)) -> anyhow::Result<()> {
     if a.speed != "max" && !a.speed.parse::<f64>().is_ok_and(|s| s.is_finite() && s > 0.0) {
         bail!("--speed must be a positive number or `max`");
     }
     let mut opts = run_options(&vehicle, default_plant(vehicle.instance)?)?;
+    if let Some(scenario) = &a.scenario {
+        let text = std::fs::read_to_string(scenario)
+            .map_err(|e| anyhow::anyhow!("--scenario {}: {e}", scenario.display()))?;
+        opts.log_info.push((autopilot::replay::recording::info::SCENARIO.to_string(), text));
+    }
     // A free-running lockstep gets two CPUs, one per end, unless told otherwise (see
     // `SimArgs::pin`). A paced one is left to the OS: it blocks between steps, and the OS puts
     // two processes that wake each other on one CPU, where a wake-up is cheapest.
+    adjust(&mut opts);
     let split = launcher::place_lockstep(a.pin, !a.no_pin && a.speed == "max", vehicle.instance)?;
     opts.lockstep_cpu = split.map(|(lockstep, _)| lockstep);
     let stop = stop_flag()?;
@@ -309,6 +352,73 @@ fn sim(vehicle: VehicleArgs, a: SimArgs) -> anyhow::Result<()> {
     // Stops the plant however this scope is left (including a panic).
     let mut plant = launcher::PlantGuard(child);
     runtime::run(opts, stop, || matches!(plant.0.try_wait(), Ok(Some(_))))
+}
+
+/// `autopilot replay`: the flight's own command line, with its files taken from the log and
+/// everything it writes moved to `--out`, flown against the journal (`autopilot::replay`).
+fn replay(r: ReplayArgs) -> anyhow::Result<()> {
+    use autopilot::replay::{recording, Script};
+    use autopilot::ulog::reader::ULog;
+    let log = ULog::read(&r.log)?;
+    let mode = log.parameters.get(Param::SDLOG_MODE.name()).and_then(|v| v.as_f64()).unwrap_or(0.0);
+    if !(mode == 1.0 || mode == 2.0) {
+        bail!("{}: logged with SDLOG_MODE {mode}; a replay needs a log from boot (SDLOG_MODE 1 or 2)", r.log.display());
+    }
+    let args: Vec<String> = serde_json::from_str(log.info_str(recording::info::ARGS).unwrap_or("[]"))?;
+    let Ok(Cli { command: Command::Sim { mut vehicle, sim: mut plant } }) = Cli::try_parse_from(&args) else {
+        bail!("{}: not a log of `autopilot sim` (its command line: {args:?})", r.log.display());
+    };
+    std::fs::create_dir_all(&r.out)?;
+    let write = |name: &str, key: &str| -> anyhow::Result<Option<PathBuf>> {
+        let Some(text) = log.info_str(key) else { return Ok(None) };
+        let path = r.out.join(name);
+        std::fs::write(&path, text)?;
+        Ok(Some(path))
+    };
+    vehicle.instance = r.instance.unwrap_or(vehicle.instance);
+    vehicle.plan = write("plan.toml", recording::info::PLAN)?;
+    plant.scenario = write("scenario.toml", recording::info::SCENARIO)?;
+    for kind in autopilot::link::ground::mission::TYPES {
+        let name = autopilot::link::ground::mission::kind_name(kind);
+        write(&format!("{name}-{}.waypoints", vehicle.instance), &format!("{}{name}", recording::info::STORED_PREFIX))?;
+    }
+    vehicle.params = Vec::new();
+    vehicle.plans_dir = Some(r.out.clone());
+    vehicle.params_save = r.out.join("replay.params");
+    vehicle.log = vehicle.log.map(|_| r.out.join("replay.csv"));
+    vehicle.log_dir = Some(r.out.clone());
+    plant.plant_log = plant.plant_log.map(|_| r.out.join("truth.csv"));
+    plant.speed = r.speed;
+    let until = log.topics.iter().filter_map(|t| t.timestamps().last()).copied().max().unwrap_or(0);
+    vehicle.max_time = Some(vehicle.max_time.map_or(until as f64 * 1e-6, |m| m.min(until as f64 * 1e-6)));
+    let (params, unknown) = recording::parameters(&log);
+    if !unknown.is_empty() {
+        println!("replay: parameters of the log this version does not have: {}", unknown.join(", "));
+    }
+    let script = Script::from_records(&recording::records(&log).map_err(anyhow::Error::msg)?)?;
+    let inputs = script.len();
+    let started = std::time::SystemTime::now();
+    sim_with(vehicle, plant, |opts| {
+        opts.params = params;
+        opts.replay = Some(script);
+        opts.log_info = log.info.iter().filter_map(|(k, v)| Some((k.clone(), v.as_str()?.to_string()))).collect();
+    })?;
+    let replayed = autopilot::ulog::newest_log(&r.out, started)?
+        .ok_or_else(|| anyhow::anyhow!("the replay wrote no log under {}", r.out.display()))?;
+    let c = recording::compare(&log, &ULog::read(&replayed)?, until);
+    println!(
+        "replay: {inputs} journal inputs, {} records and {} messages compared up to t = {:.3} s; log {}",
+        c.records,
+        c.messages,
+        until as f64 * 1e-6,
+        replayed.display()
+    );
+    if c.differences.is_empty() {
+        println!("replay: bit-identical");
+        Ok(())
+    } else {
+        bail!("the replay differs:\n  {}", c.differences.join("\n  "))
+    }
 }
 
 fn repro(a: ReproArgs) -> anyhow::Result<()> {
@@ -363,5 +473,6 @@ fn main() -> anyhow::Result<()> {
         }
         Command::Sim { vehicle, sim: args } => sim(vehicle, args),
         Command::Repro(args) => repro(args),
+        Command::Replay(args) => replay(args),
     }
 }

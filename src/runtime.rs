@@ -68,6 +68,9 @@ pub struct RunOptions {
     pub lockstep_cpu: Option<usize>,
     /// Replay this journal ([`crate::replay`]) instead of opening the ground-station links.
     pub replay: Option<Script>,
+    /// Info strings for the flight log's header (key, value): how this flight was started,
+    /// for a replay ([`crate::replay::recording::info`]).
+    pub log_info: Vec<(String, String)>,
 }
 
 /// A line on stdout; a closed stdout (the reader went away) is not an error of the flight.
@@ -381,6 +384,12 @@ impl Vehicle {
         let log = opts.log.as_deref().map(StepLog::create).transpose()?;
         let files = PlanFiles { dir: opts.plans_dir.clone(), instance: opts.instance };
         let plans = files.load().map_err(|e| anyhow::anyhow!("stored plan {e} (fix or delete the file)"))?;
+        for kind in mission::TYPES {
+            if let Ok(text) = std::fs::read_to_string(files.path(kind)) {
+                let key = format!("{}{}", crate::replay::recording::info::STORED_PREFIX, mission::kind_name(kind));
+                opts.log_info.push((key, text));
+            }
+        }
         let mut v = Vehicle {
             sim,
             io,

@@ -58,13 +58,18 @@ pub struct PlanFiles {
     pub instance: u16,
 }
 
+/// The plan kind's name in file names: `mission`, `fence` or `rally`.
+pub fn kind_name(kind: MavMissionType) -> &'static str {
+    match kind {
+        MavMissionType::MAV_MISSION_TYPE_FENCE => "fence",
+        MavMissionType::MAV_MISSION_TYPE_RALLY => "rally",
+        _ => "mission",
+    }
+}
+
 impl PlanFiles {
     pub fn path(&self, kind: MavMissionType) -> PathBuf {
-        let name = match kind {
-            MavMissionType::MAV_MISSION_TYPE_FENCE => "fence",
-            MavMissionType::MAV_MISSION_TYPE_RALLY => "rally",
-            _ => "mission",
-        };
+        let name = kind_name(kind);
         self.dir.join(format!("{name}-{}.waypoints", self.instance))
     }
 
