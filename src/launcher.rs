@@ -26,6 +26,32 @@ pub struct PlantOptions {
     pub extra_args: Vec<String>,
 }
 
+impl PlantOptions {
+    /// The arguments that make the plant's flight (scenario, seed, extra arguments; not the
+    /// instance, speed, placement or logs), as one line: an argument with a space or a quote
+    /// in it is single-quoted, as a POSIX shell reads it.
+    pub fn flight_args(&self) -> String {
+        let mut args: Vec<String> = Vec::new();
+        if let Some(s) = &self.scenario {
+            args.extend(["--scenario".into(), s.display().to_string()]);
+        }
+        if let Some(seed) = self.seed {
+            args.extend(["--seed".into(), seed.to_string()]);
+        }
+        args.extend(self.extra_args.iter().cloned());
+        args.iter().map(|a| shell_quote(a)).collect::<Vec<_>>().join(" ")
+    }
+}
+
+/// `a` as a POSIX shell word.
+fn shell_quote(a: &str) -> String {
+    if !a.is_empty() && a.bytes().all(|b| b.is_ascii_alphanumeric() || b"-_=./,:+@%".contains(&b)) {
+        a.to_string()
+    } else {
+        format!("'{}'", a.replace('\'', "'\\''"))
+    }
+}
+
 /// The `sitl` binary next to this executable (cargo puts both in the same target directory).
 pub fn default_plant_binary() -> PathBuf {
     let exe = std::env::current_exe().unwrap_or_else(|_| PathBuf::from("autopilot"));
@@ -262,6 +288,26 @@ mod tests {
         touch(&ws.join("sitl/hil/src/lib.rs"), t0 + Duration::from_secs(20));
         assert!(stale_reason(&bin, &ws).unwrap().contains("sitl/hil/src/lib.rs"));
         std::fs::remove_dir_all(&ws).unwrap();
+    }
+
+    #[test]
+    fn flight_args_name_the_scenario_seed_and_extra_arguments_quoted() {
+        let o = PlantOptions {
+            binary: PathBuf::from("sitl"),
+            instance: 3,
+            speed: "max".into(),
+            rate_hz: 1000,
+            scenario: Some(PathBuf::from("sitl/scenarios/my gusts.toml")),
+            seed: Some(7),
+            log: Some(PathBuf::from("plant.csv")),
+            max_time: Some(10.0),
+            cpu: Some(1),
+            extra_args: vec!["--battery-start=0.2".into(), "it's".into()],
+        };
+        assert_eq!(
+            o.flight_args(),
+            "--scenario 'sitl/scenarios/my gusts.toml' --seed 7 --battery-start=0.2 'it'\\''s'"
+        );
     }
 
     #[test]

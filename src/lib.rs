@@ -1,7 +1,7 @@
 //! The autopilot: flight-control math of the paper ([`control`]), the vehicle's state machine
 //! ([`flight`]), the lockstep step ([`pilot`]), state estimation ([`estimator`]), parameters
 //! ([`params`], [`tuning`]), MAVLink links ([`link`]) with the process around them
-//! ([`runtime`], [`launcher`]), and the in-process experiment harness that reproduces the
+//! ([`runtime`], [`launcher`]), flight logs in PX4's ULog format ([`ulog`]), and the in-process experiment harness that reproduces the
 //! paper's simulation study ([`experiment`]).
 //!
 //! What may use what: `control` is pure math (nalgebra only: no I/O, no clocks, no async);
@@ -22,3 +22,4 @@ pub mod pilot;
 pub mod runtime;
 pub mod steplog;
 pub mod tuning;
+pub mod ulog;

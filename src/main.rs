@@ -43,6 +43,10 @@ struct VehicleArgs {
     /// CSV of the autopilot's state and commands at every step.
     #[arg(long, value_name = "FILE")]
     log: Option<PathBuf>,
+    /// Where the ULog flight logs go: DIR/log/YYYY-MM-DD/HH_MM_SS.ulg (UTC at the log's
+    /// start; SDLOG_MODE says when logs run) [default: the directory of --params-save].
+    #[arg(long, value_name = "DIR")]
+    log_dir: Option<PathBuf>,
     /// Stop after this much simulated time (s).
     #[arg(long, value_name = "S")]
     max_time: Option<f64>,
@@ -208,6 +212,8 @@ fn run_options(v: &VehicleArgs, plant: std::net::SocketAddr) -> anyhow::Result<r
         plan,
         home: Home::default(),
         log: v.log.clone(),
+        log_dir: v.log_dir.clone().unwrap_or_else(|| params_dir.to_path_buf()),
+        sim_args: String::new(),
         max_time: v.max_time,
         personality: Personality::parse(&v.personality)
             .ok_or_else(|| anyhow::anyhow!("--personality {}: use px4 or ardupilot", v.personality))?,
@@ -293,7 +299,7 @@ fn sim(vehicle: VehicleArgs, a: SimArgs) -> anyhow::Result<()> {
             b
         }
     };
-    let child = launcher::spawn_plant(&launcher::PlantOptions {
+    let plant_options = launcher::PlantOptions {
         binary,
         instance: vehicle.instance,
         speed: a.speed,
@@ -304,7 +310,9 @@ fn sim(vehicle: VehicleArgs, a: SimArgs) -> anyhow::Result<()> {
         max_time: vehicle.max_time,
         cpu: split.map(|(_, plant)| plant),
         extra_args: a.sitl_arg,
-    })?;
+    };
+    opts.sim_args = plant_options.flight_args();
+    let child = launcher::spawn_plant(&plant_options)?;
     // Stops the plant however this scope is left (including a panic).
     let mut plant = launcher::PlantGuard(child);
     runtime::run(opts, stop, || matches!(plant.0.try_wait(), Ok(Some(_))))

@@ -5,14 +5,14 @@
 use crate::control::cascade::Outer;
 use crate::control::guard::{Guard, Observation};
 use crate::control::mixer::Mixer;
-use crate::control::rate::{RateInput, RateKind, RateLaw, Saturation};
-use crate::control::{Cascade, CascadeOutput, CascadeState, Measurement, V3};
+use crate::control::rate::{RateInput, RateKind, RateLaw, RateState, Saturation};
+use crate::control::{Cascade, CascadeOutput, CascadeState, Measurement, Reference, V3};
 use crate::flight::battery::{BatteryMonitor, BatteryReading, LowBatteryAction};
 use crate::flight::bounds::VelocityLimits;
 use crate::flight::geofence::{Action as FenceAction, Fence, Zone};
 use crate::flight::mission::{Mission, Progress};
 use crate::flight::plan::Plan;
-use crate::flight::sticks::StickLimits;
+use crate::flight::sticks::{StickLimits, Sticks};
 use crate::flight::{Action, Command, Conventions, Event, Flight, FlightLimits, Mode, Phase};
 use crate::params::{Param, ParamStore};
 use crate::tuning::control_config;
@@ -46,6 +46,10 @@ pub struct Pilot {
     guard: Guard,
     /// The axes the mixer cut at the last step (the adaptive laws hold their estimates there).
     saturation: Saturation,
+    /// The reference the outer loop tracked at the last step (None while disarmed).
+    last_reference: Option<Reference>,
+    /// Counts the parameter writes (the flight log diffs the table when it changes).
+    params_generation: u64,
 }
 
 /// The per-step settings of the loop.
@@ -144,6 +148,8 @@ impl Pilot {
             notices: Vec::new(),
             guard: Guard::default(),
             saturation: Saturation::NONE,
+            last_reference: None,
+            params_generation: 0,
         }
     }
 
@@ -199,6 +205,26 @@ impl Pilot {
         self.flight.apply(action, self.time(), &m)
     }
 
+    /// The rate law's state at the last step (ASMC's K̂ is in `gain`); None while disarmed.
+    pub fn rate_state(&self) -> Option<RateState> {
+        self.control.map(|c| c.rate)
+    }
+
+    /// The reference (η1d, η̇1d, ψd) the outer loop tracked at the last step.
+    pub fn reference(&self) -> Option<Reference> {
+        self.last_reference
+    }
+
+    /// The last sticks and the simulated time (s) they arrived at.
+    pub fn sticks(&self) -> Option<(Sticks, f64)> {
+        self.flight.sticks()
+    }
+
+    /// Changes whenever a parameter is written ([`Self::set_param`]).
+    pub fn params_generation(&self) -> u64 {
+        self.params_generation
+    }
+
     /// Checks and sets a parameter, applying it to the running controllers. A change of the rate
     /// controller in flight hands over bumplessly (the new law starts from the last torque).
     pub fn set_param(&mut self, param: Param, value: f64) -> Result<f64, String> {
@@ -211,6 +237,7 @@ impl Pilot {
         next.set(param, q).map_err(|e| e.to_string())?;
         let config = control_config(&next);
         self.params = next;
+        self.params_generation += 1;
         self.mixer = mixer_of(&self.params);
         // A speed set by DO_CHANGE_SPEED stays until MPC_XY_CRUISE itself is set.
         let FlightLimits { cruise_speed, speed_factor, .. } = self.flight.limits;
@@ -279,6 +306,7 @@ impl Pilot {
                 self.control = None;
                 self.held_outer = None;
                 self.last_output = None;
+                self.last_reference = None;
                 return Actuation::Off;
             }
             Command::Track(r) => (r, None),
@@ -286,6 +314,7 @@ impl Pilot {
                 (crate::control::Reference::hold(m.position, euler.z), Some((euler, thrust)))
             }
         };
+        self.last_reference = Some(reference);
         let state = self.control.get_or_insert_with(|| self.cascade.initial_state(&reference, m));
         let divider = self.loops.divider;
         if let Some((euler, thrust)) = attitude {

@@ -19,6 +19,7 @@ use crate::link::sim::{SimEvent, SimLink};
 use crate::params::ParamStore;
 use crate::pilot::Pilot;
 use crate::steplog::StepLog;
+use crate::ulog::{FlightLog, LogConfig};
 use hil::geo::Home;
 use hil::transport::SpinMode;
 use hil::Actuation;
@@ -50,6 +51,10 @@ pub struct RunOptions {
     pub home: Home,
     /// CSV of the autopilot's measured state and commands at every step.
     pub log: Option<PathBuf>,
+    /// Where the ULog flight logs go (`<log_dir>/log/<date>/<time>.ulg`, [`crate::ulog`]).
+    pub log_dir: PathBuf,
+    /// How the plant was started (scenario, seed, extra arguments), for the flight log.
+    pub sim_args: String,
     /// Stop after this much simulated time.
     pub max_time: Option<f64>,
     pub personality: Personality,
@@ -76,7 +81,7 @@ pub fn say(line: &str) {
 
 /// The wall clock as Unix time, µs: read once at start, as SYSTEM_TIME's Unix time at simulated
 /// time 0 (the core adds simulated time to it). Before 1970: the core's fixed default.
-fn unix_time_usec() -> u64 {
+pub(crate) fn unix_time_usec() -> u64 {
     std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(crate::link::ground::DEFAULT_UNIX_START_USEC, |d| d.as_micros() as u64)
@@ -95,8 +100,11 @@ impl Pending {
         Self { outbox: Outbox::default(), urgent: false, since: Instant::now() }
     }
 
-    fn add(&mut self, mut out: Outbox, urgent: bool) {
+    /// Queues `out`; its STATUSTEXTs (every one the autopilot sends passes here or through
+    /// the refusals of [`Self::flush`]) go to the flight log too.
+    fn add(&mut self, mut out: Outbox, urgent: bool, flight_log: &mut FlightLog) {
         out.broadcast_refusals();
+        flight_log.outbox(&out);
         if self.outbox.frames.is_empty() {
             self.since = Instant::now();
         }
@@ -106,7 +114,7 @@ impl Pending {
 
     /// Hands frames, effects and log lines over when due (`now`: replies waiting, or the loop
     /// is not spinning and would only add latency by holding them).
-    fn flush(&mut self, io: &Io, ground: &mut GroundStation, pilot: &mut Pilot, now: bool) {
+    fn flush(&mut self, io: &Io, ground: &mut GroundStation, pilot: &mut Pilot, flight_log: &mut FlightLog, now: bool) {
         for line in self.outbox.log.drain(..) {
             tracing::warn!("autopilot: {line}");
         }
@@ -118,6 +126,7 @@ impl Pending {
                     Effect::SavePlan { .. } => ground.plan_saved(Err(STOPPED.into())),
                     Effect::SetupSigning { route, .. } => signing::key_stored(Err(STOPPED.into()), route),
                 };
+                flight_log.outbox(&refused);
                 self.outbox.frames.extend(refused.frames);
             }
         }
@@ -208,6 +217,7 @@ struct Vehicle {
     pilot: Pilot,
     ground: GroundStation,
     log: Option<StepLog>,
+    flight_log: FlightLog,
     pending: Pending,
     span: Span,
     sim_time_usec: u64,
@@ -229,6 +239,7 @@ impl Vehicle {
         if let (Some(log), Some(m)) = (self.log.as_mut(), self.pilot.last_measurement) {
             log.row(time_usec, &m, &self.pilot.last_output.unwrap_or_default());
         }
+        self.flight_log.step(time_usec, &self.pilot, &cmd);
         let mut out = Outbox::default();
         self.ground.sensors = self.sim.sensor().cloned();
         self.ground.telemetry_due(&self.pilot, time_usec, &mut out);
@@ -236,7 +247,7 @@ impl Vehicle {
         if self.pilot.has_notices() {
             out.log.extend(self.pilot.take_notices());
         }
-        self.pending.add(out, false);
+        self.pending.add(out, false, &mut self.flight_log);
         !max_time.is_some_and(|m| time_usec as f64 * 1e-6 >= m)
     }
 
@@ -244,7 +255,7 @@ impl Vehicle {
         let mut out = Outbox::default();
         out.broadcast(status_text(severity, text));
         tracing::warn!("autopilot: {log}");
-        self.pending.add(out, true);
+        self.pending.add(out, true, &mut self.flight_log);
     }
 
     /// Everything the I/O thread has brought.
@@ -257,7 +268,7 @@ impl Vehicle {
                 Inbound::PlanSaved { result } => self.ground.plan_saved(result),
                 Inbound::SigningSet { result, route } => signing::key_stored(result, route),
             };
-            self.pending.add(out, true);
+            self.pending.add(out, true, &mut self.flight_log);
         }
     }
 
@@ -266,7 +277,7 @@ impl Vehicle {
         let now = Instant::now();
         let ticked = self.ground.tick(now.duration_since(started));
         if !ticked.is_empty() {
-            self.pending.add(ticked, true);
+            self.pending.add(ticked, true, &mut self.flight_log);
         }
         if let Some(factor) = speed.sample(now, self.sim_time_usec) {
             self.pilot.set_speed_factor(factor);
@@ -288,7 +299,7 @@ impl Vehicle {
     }
 
     fn flush(&mut self, now: bool) {
-        self.pending.flush(&self.io, &mut self.ground, &mut self.pilot, now);
+        self.pending.flush(&self.io, &mut self.ground, &mut self.pilot, &mut self.flight_log, now);
     }
 }
 
@@ -334,6 +345,11 @@ pub fn run(opts: RunOptions, stop: Arc<AtomicBool>, mut plant_gone: impl FnMut()
         pilot: Pilot::new(opts.params, opts.plan),
         ground: GroundStation::new(opts.personality, opts.home, opts.params_file.clone()),
         log,
+        flight_log: FlightLog::new(LogConfig {
+            log_dir: opts.log_dir.clone(),
+            home: opts.home,
+            sim_args: opts.sim_args.clone(),
+        }),
         pending: Pending::new(),
         span: Span::default(),
         sim_time_usec: 0,
@@ -376,7 +392,7 @@ pub fn run(opts: RunOptions, stop: Arc<AtomicBool>, mut plant_gone: impl FnMut()
             last_wall_heartbeat = Instant::now();
             let mut out = Outbox::default();
             out.broadcast(v.ground.heartbeat(&v.pilot));
-            v.pending.add(out, true);
+            v.pending.add(out, true, &mut v.flight_log);
         }
         let spinning = v.sim.spinning();
         v.flush(!spinning);
@@ -396,6 +412,7 @@ pub fn run(opts: RunOptions, stop: Arc<AtomicBool>, mut plant_gone: impl FnMut()
         c.resets
     );
     v.io.shutdown();
+    v.flight_log.finish();
     if let Some(log) = v.log {
         log.finish()?;
     }

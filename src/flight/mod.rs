@@ -396,6 +396,11 @@ impl Flight {
         !matches!(self.phase, Phase::Disarmed | Phase::Idle)
     }
 
+    /// The last sticks and the time (s) they arrived at.
+    pub fn sticks(&self) -> Option<(Sticks, f64)> {
+        self.sticks
+    }
+
     /// The mission and the progress through it.
     pub fn mission(&self) -> (&Mission, &Progress) {
         (&self.mission, &self.progress)

@@ -182,4 +182,10 @@ parameters! {
     AC_GUARD_ERR: Real32, 2.0, 0.1, 100.0, "rad/s", "Guard: rate-tracking error max|nu - nu2d| that counts as lost tracking";
     AC_GUARD_ERR_T: Real32, 2.0, 0.0, 60.0, "s", "Guard: how long the tracking error may stay above AC_GUARD_ERR";
     AC_GUARD_BND_T: Real32, 1.0, 0.0, 60.0, "s", "Guard: how long an adaptive estimate may stay at its bound";
+    // Flight logs (ULog, src/ulog): PX4's SDLOG_MODE and SDLOG_DIRS_MAX, a rate per topic group.
+    SDLOG_MODE: Int32, 0.0, -1.0, 4.0, "", "Flight log: -1 off, 0 from arming to disarm, 1 from boot until disarm, 2 from boot until shutdown, 3 as 0 (PX4's RC AUX1: no RC here), 4 from arming until shutdown";
+    SDLOG_DIRS_MAX: Int32, 0.0, 0.0, 1000.0, "", "Keep at most this many date directories of flight logs, the oldest removed when a log starts (0 = unlimited)";
+    SDLOG_RATE_INNER: Real32, 0.0, 0.0, 100000.0, "Hz", "Log rate of the rate-loop topics (attitude, rates, set points, torque, thrust, motors, adaptive_rate_control); 0 = every step";
+    SDLOG_RATE_OUTER: Real32, 250.0, 0.0, 100000.0, "Hz", "Log rate of vehicle_local_position and the position and attitude set points; 0 = every step";
+    SDLOG_RATE_STAT: Real32, 10.0, 0.0, 100000.0, "Hz", "Log rate of battery_status and vehicle_status (vehicle_status also on every change); 0 = every step";
 }
