@@ -21,6 +21,7 @@ use crate::pilot::Pilot;
 use crate::replay::journal::{Input, Stamped};
 use crate::replay::{Recorder, Script};
 use crate::steplog::StepLog;
+use crate::ulog::{FlightLog, LogConfig};
 use hil::geo::Home;
 use hil::transport::SpinMode;
 use hil::Actuation;
@@ -52,6 +53,10 @@ pub struct RunOptions {
     pub home: Home,
     /// CSV of the autopilot's measured state and commands at every step.
     pub log: Option<PathBuf>,
+    /// Where the ULog flight logs go (`<log_dir>/log/<date>/<time>.ulg`, [`crate::ulog`]).
+    pub log_dir: PathBuf,
+    /// How the plant was started (scenario, seed, extra arguments), for the flight log.
+    pub sim_args: String,
     /// Stop after this much simulated time.
     pub max_time: Option<f64>,
     pub personality: Personality,
@@ -83,7 +88,7 @@ pub fn say(line: &str) {
 
 /// The wall clock as Unix time, µs: read once at start, as SYSTEM_TIME's Unix time at simulated
 /// time 0 (the core adds simulated time to it). Before 1970: the core's fixed default.
-fn unix_time_usec() -> u64 {
+pub(crate) fn unix_time_usec() -> u64 {
     std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(crate::link::ground::DEFAULT_UNIX_START_USEC, |d| d.as_micros() as u64)
@@ -102,8 +107,11 @@ impl Pending {
         Self { outbox: Outbox::default(), urgent: false, since: Instant::now() }
     }
 
-    fn add(&mut self, mut out: Outbox, urgent: bool) {
+    /// Queues `out`; its STATUSTEXTs (every one the autopilot sends passes here or through
+    /// the refusals of [`Self::flush`]) go to the flight log too.
+    fn add(&mut self, mut out: Outbox, urgent: bool, flight_log: &mut FlightLog) {
         out.broadcast_refusals();
+        flight_log.outbox(&out);
         if self.outbox.frames.is_empty() {
             self.since = Instant::now();
         }
@@ -113,7 +121,7 @@ impl Pending {
 
     /// Hands frames, effects and log lines over when due (`now`: replies waiting, or the loop
     /// is not spinning and would only add latency by holding them).
-    fn flush(&mut self, io: Option<&Io>, ground: &mut GroundStation, pilot: &mut Pilot, now: bool) {
+    fn flush(&mut self, io: Option<&Io>, ground: &mut GroundStation, pilot: &mut Pilot, flight_log: &mut FlightLog, now: bool) {
         for line in self.outbox.log.drain(..) {
             tracing::warn!("autopilot: {line}");
         }
@@ -132,6 +140,7 @@ impl Pending {
                     Effect::SavePlan { .. } => ground.plan_saved(Err(STOPPED.into())),
                     Effect::SetupSigning { route, .. } => signing::key_stored(Err(STOPPED.into()), route),
                 };
+                flight_log.outbox(&refused);
                 self.outbox.frames.extend(refused.frames);
             }
         }
@@ -229,6 +238,7 @@ struct Vehicle {
     pilot: Pilot,
     ground: GroundStation,
     log: Option<StepLog>,
+    flight_log: FlightLog,
     pending: Pending,
     span: Span,
     sim_time_usec: u64,
@@ -250,6 +260,7 @@ impl Vehicle {
         if let (Some(log), Some(m)) = (self.log.as_mut(), self.pilot.last_measurement) {
             log.row(time_usec, &m, &self.pilot.last_output.unwrap_or_default());
         }
+        self.flight_log.step(time_usec, &self.pilot, &cmd);
         let mut out = Outbox::default();
         self.ground.sensors = self.sim.sensor().cloned();
         self.ground.telemetry_due(&self.pilot, time_usec, &mut out);
@@ -257,7 +268,7 @@ impl Vehicle {
         if self.pilot.has_notices() {
             out.log.extend(self.pilot.take_notices());
         }
-        self.pending.add(out, false);
+        self.pending.add(out, false, &mut self.flight_log);
         self.steps += 1;
         self.replay_due();
         !max_time.is_some_and(|m| time_usec as f64 * 1e-6 >= m)
@@ -284,11 +295,24 @@ impl Vehicle {
         }
     }
 
+    /// The journal's new records into the flight log. Before the first step they wait for the
+    /// log that step starts; once no log runs (it stopped, or could not start), a replay
+    /// could not use the rest and the journal ends.
+    fn write_journal(&mut self) {
+        let Some(journal) = self.journal.as_mut() else { return };
+        if journal.is_empty() || (self.steps == 0 && !self.flight_log.logging()) {
+            return;
+        }
+        if !self.flight_log.journal(&journal.take()) {
+            self.journal = None;
+        }
+    }
+
     /// In a replay, the journal's inputs due after the steps run so far.
     fn replay_due(&mut self) {
         while let Some(input) = self.script.as_mut().and_then(|s| s.next_due(self.steps)) {
             let out = self.take_input(input);
-            self.pending.add(out, true);
+            self.pending.add(out, true, &mut self.flight_log);
         }
     }
 
@@ -296,14 +320,14 @@ impl Vehicle {
         let mut out = Outbox::default();
         out.broadcast(status_text(severity, text));
         tracing::warn!("autopilot: {log}");
-        self.pending.add(out, true);
+        self.pending.add(out, true, &mut self.flight_log);
     }
 
     /// Everything the I/O thread has brought.
     fn serve_ground_stations(&mut self) {
         while let Some(inbound) = self.io.as_mut().and_then(|io| io.inbox.try_recv().ok()) {
             let out = self.take_input(Stamped { clock: self.ground.clock, input: Input::from(inbound) });
-            self.pending.add(out, true);
+            self.pending.add(out, true, &mut self.flight_log);
         }
     }
 
@@ -320,11 +344,11 @@ impl Vehicle {
             if let Some(journal) = self.journal.as_mut() {
                 journal.record(self.steps, self.sim_time_usec, &Stamped { clock, input: Input::Tick });
             }
-            self.pending.add(ticked, true);
+            self.pending.add(ticked, true, &mut self.flight_log);
         }
         if let Some(factor) = speed.sample(now, self.sim_time_usec) {
             let out = self.take_input(Stamped { clock, input: Input::SpeedFactor(factor) });
-            self.pending.add(out, false);
+            self.pending.add(out, false, &mut self.flight_log);
         }
     }
 
@@ -343,7 +367,8 @@ impl Vehicle {
     }
 
     fn flush(&mut self, now: bool) {
-        self.pending.flush(self.io.as_ref(), &mut self.ground, &mut self.pilot, now);
+        self.write_journal();
+        self.pending.flush(self.io.as_ref(), &mut self.ground, &mut self.pilot, &mut self.flight_log, now);
     }
 }
 
@@ -393,13 +418,20 @@ impl Vehicle {
         let mut v = Vehicle {
             sim,
             io,
-            journal: None,
+            // A journal only for logs that start at boot: a replay needs every input.
+            journal: matches!(opts.params.get(crate::params::Param::SDLOG_MODE) as i32, 1 | 2).then(Recorder::default),
             script,
             steps: 0,
             estimator: GroundTruth::new(opts.home),
             pilot: Pilot::new(opts.params.clone(), opts.plan.clone()),
             ground: GroundStation::new(opts.personality, opts.home, opts.params_file.clone()),
             log,
+            flight_log: FlightLog::new(LogConfig {
+                log_dir: opts.log_dir.clone(),
+                home: opts.home,
+                sim_args: opts.sim_args.clone(),
+                info: opts.log_info.clone(),
+            }),
             pending: Pending::new(),
             span: Span::default(),
             sim_time_usec: 0,
@@ -451,7 +483,7 @@ pub fn run(mut opts: RunOptions, stop: Arc<AtomicBool>, mut plant_gone: impl FnM
             last_wall_heartbeat = Instant::now();
             let mut out = Outbox::default();
             out.broadcast(v.ground.heartbeat(&v.pilot));
-            v.pending.add(out, true);
+            v.pending.add(out, true, &mut v.flight_log);
         }
         let spinning = v.sim.spinning();
         v.flush(!spinning);
@@ -473,6 +505,7 @@ pub fn run(mut opts: RunOptions, stop: Arc<AtomicBool>, mut plant_gone: impl FnM
     if let Some(io) = v.io.take() {
         io.shutdown();
     }
+    v.flight_log.finish();
     if let Some(left) = v.script.as_ref().map(Script::len).filter(|&n| n > 0) {
         tracing::warn!("autopilot: replay ended with {left} journal inputs not yet due (the log runs longer)");
     }

@@ -12,11 +12,6 @@ use crate::ulog::reader::{Topic, ULog};
 pub const TOPIC: &str = "replay_input";
 /// Journal bytes per ULog record.
 pub const CHUNK: usize = 200;
-/// The topic's ULog format.
-pub const FORMAT: &str = "replay_input:uint64_t timestamp;uint64_t steps;uint16_t len;uint8_t more;uint8_t[200] data;";
-/// Bytes of one encoded chunk (the format's fields back to back).
-pub const CHUNK_RECORD: usize = 8 + 8 + 2 + 1 + CHUNK;
-
 /// Info keys of the header that a replay reads.
 pub mod info {
     /// The autopilot's command line, as a JSON array of strings.
@@ -30,23 +25,11 @@ pub mod info {
     pub const STORED_PREFIX: &str = "stored_";
 }
 
-/// The ULog records of one journal record, each [`CHUNK_RECORD`] bytes.
-pub fn chunks(record: &Record) -> Vec<[u8; CHUNK_RECORD]> {
-    let pieces: Vec<&[u8]> = if record.bytes.is_empty() { vec![&[]] } else { record.bytes.chunks(CHUNK).collect() };
-    let last = pieces.len() - 1;
-    pieces
-        .iter()
-        .enumerate()
-        .map(|(i, piece)| {
-            let mut out = [0u8; CHUNK_RECORD];
-            out[..8].copy_from_slice(&record.time_usec.to_le_bytes());
-            out[8..16].copy_from_slice(&record.steps.to_le_bytes());
-            out[16..18].copy_from_slice(&(piece.len() as u16).to_le_bytes());
-            out[18] = u8::from(i < last);
-            out[19..19 + piece.len()].copy_from_slice(piece);
-            out
-        })
-        .collect()
+/// A journal record's bytes in chunks of at most [`CHUNK`], each with its `more` flag (true
+/// on all but the last; an empty record is one empty chunk).
+pub fn pieces(bytes: &[u8]) -> impl Iterator<Item = (&[u8], bool)> {
+    let n = bytes.len().div_ceil(CHUNK).max(1);
+    (0..n).map(move |i| (&bytes[(i * CHUNK).min(bytes.len())..((i + 1) * CHUNK).min(bytes.len())], i + 1 < n))
 }
 
 /// The journal records of a log, reassembled from their chunks.
@@ -172,17 +155,12 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_record_is_cut_into_chunks_that_carry_its_step_and_time() {
-        let record = Record { steps: 42, time_usec: 42_000, bytes: (0..=255u8).cycle().take(450).collect() };
-        let c = chunks(&record);
-        assert_eq!(c.len(), 3);
-        assert_eq!(u64::from_le_bytes(c[2][..8].try_into().unwrap()), 42_000);
-        assert_eq!(u64::from_le_bytes(c[0][8..16].try_into().unwrap()), 42);
-        assert_eq!([c[0][18], c[1][18], c[2][18]], [1, 1, 0]);
-        assert_eq!(u16::from_le_bytes([c[2][16], c[2][17]]), 50);
-        let joined: Vec<u8> =
-            c.iter().flat_map(|r| r[19..19 + usize::from(u16::from_le_bytes([r[16], r[17]]))].to_vec()).collect();
-        assert_eq!(joined, record.bytes);
-        assert_eq!(chunks(&Record { steps: 0, time_usec: 0, bytes: Vec::new() }).len(), 1);
+    fn a_record_is_cut_into_chunks_with_their_more_flags() {
+        let bytes: Vec<u8> = (0..=255u8).cycle().take(450).collect();
+        let p: Vec<_> = pieces(&bytes).collect();
+        assert_eq!(p.iter().map(|(b, more)| (b.len(), *more)).collect::<Vec<_>>(), [(200, true), (200, true), (50, false)]);
+        assert_eq!(p.iter().flat_map(|(b, _)| b.to_vec()).collect::<Vec<_>>(), bytes);
+        assert_eq!(pieces(&[]).collect::<Vec<_>>(), [(&[][..], false)]);
+        assert_eq!(pieces(&[7; 200]).count(), 1);
     }
 }
