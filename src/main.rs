@@ -323,8 +323,8 @@ fn sim_with(vehicle: VehicleArgs, a: SimArgs, adjust: impl FnOnce(&mut runtime::
     }
     let mut opts = run_options(&vehicle, default_plant(vehicle.instance)?)?;
     if let Some(scenario) = &a.scenario {
-        let text = std::fs::read_to_string(scenario)
-            .map_err(|e| anyhow::anyhow!("--scenario {}: {e}", scenario.display()))?;
+        let text =
+            std::fs::read_to_string(scenario).map_err(|e| anyhow::anyhow!("--scenario {}: {e}", scenario.display()))?;
         opts.log_info.push((autopilot::replay::recording::info::SCENARIO.to_string(), text));
     }
     // A free-running lockstep gets two CPUs, one per end, unless told otherwise (see
@@ -398,8 +398,10 @@ fn replay(r: ReplayArgs) -> anyhow::Result<()> {
     plant.plant_log = plant.plant_log.map(|_| r.out.join("truth.csv"));
     plant.speed = r.speed;
     let until = log.topics.iter().filter_map(|t| t.timestamps().last()).copied().max().unwrap_or(0);
-    vehicle.max_time = Some(vehicle.max_time.map_or(until as f64 * 1e-6, |m| m.min(until as f64 * 1e-6)));
     let (params, unknown) = recording::parameters(&log);
+    // One step past the last one logged (the flight ended there, or at its --max-time).
+    let end = until as f64 * 1e-6 + 1.0 / params.get(Param::RATE_LOOP_HZ).max(1.0);
+    vehicle.max_time = Some(vehicle.max_time.map_or(end, |m| m.min(end)));
     if !unknown.is_empty() {
         println!("replay: parameters of the log this version does not have: {}", unknown.join(", "));
     }

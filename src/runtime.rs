@@ -121,7 +121,14 @@ impl Pending {
 
     /// Hands frames, effects and log lines over when due (`now`: replies waiting, or the loop
     /// is not spinning and would only add latency by holding them).
-    fn flush(&mut self, io: Option<&Io>, ground: &mut GroundStation, pilot: &mut Pilot, flight_log: &mut FlightLog, now: bool) {
+    fn flush(
+        &mut self,
+        io: Option<&Io>,
+        ground: &mut GroundStation,
+        pilot: &mut Pilot,
+        flight_log: &mut FlightLog,
+        now: bool,
+    ) {
         for line in self.outbox.log.drain(..) {
             tracing::warn!("autopilot: {line}");
         }

@@ -158,7 +158,10 @@ mod tests {
     fn a_record_is_cut_into_chunks_with_their_more_flags() {
         let bytes: Vec<u8> = (0..=255u8).cycle().take(450).collect();
         let p: Vec<_> = pieces(&bytes).collect();
-        assert_eq!(p.iter().map(|(b, more)| (b.len(), *more)).collect::<Vec<_>>(), [(200, true), (200, true), (50, false)]);
+        assert_eq!(
+            p.iter().map(|(b, more)| (b.len(), *more)).collect::<Vec<_>>(),
+            [(200, true), (200, true), (50, false)]
+        );
         assert_eq!(p.iter().flat_map(|(b, _)| b.to_vec()).collect::<Vec<_>>(), bytes);
         assert_eq!(pieces(&[]).collect::<Vec<_>>(), [(&[][..], false)]);
         assert_eq!(pieces(&[7; 200]).count(), 1);

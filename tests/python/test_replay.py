@@ -28,7 +28,7 @@ REPLAY_INSTANCE = 71
 SHORT_INSTANCE = 72
 TAKEOFF = 5.0
 NORTH = 15.0
-MAX_TIME = 30.0
+MAX_TIME = 40.0
 UNKNOWN_COMMAND = 31999
 mav = mavutil.mavlink
 
@@ -57,9 +57,14 @@ def the_log(tmp: Path, instance: int) -> Path:
 
 
 def recv(conn, kind: str, timeout: float, proc, where=lambda m: True):
+    """The next `kind` message that satisfies `where`, heartbeating as a GCS while waiting."""
     deadline = time.monotonic() + timeout
+    beat = 0.0
     while time.monotonic() < deadline:
         assert proc.poll() is None, f"autopilot sim exited with {proc.returncode}"
+        if time.monotonic() - beat > 0.5:
+            conn.mav.heartbeat_send(mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+            beat = time.monotonic()
         m = conn.recv_match(type=kind, blocking=True, timeout=0.1)
         if m is not None and where(m):
             return m
@@ -67,12 +72,11 @@ def recv(conn, kind: str, timeout: float, proc, where=lambda m: True):
 
 
 def fly_with_a_client(tmp: Path) -> Path:
-    args = sim_args(FLIGHT_INSTANCE, tmp, "5", MAX_TIME, params_file(tmp, 2))
+    args = sim_args(FLIGHT_INSTANCE, tmp, "4", MAX_TIME, params_file(tmp, 2))
     out = open(tmp / "flight.stdout", "wb")
     proc = subprocess.Popen(args, stdin=subprocess.DEVNULL, stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
     conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{14580 + FLIGHT_INSTANCE}", source_system=255)
     try:
-        conn.mav.heartbeat_send(mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID, 0, 0, 0)
         recv(conn, "HEARTBEAT", 20, proc, lambda m: m.get_srcSystem() == 1)
         recv(conn, "LOCAL_POSITION_NED", 60, proc, lambda m: m.z < -(TAKEOFF - 0.3))
         conn.mav.param_set_send(1, 1, b"MPC_XY_CRUISE", 3.0, mav.MAV_PARAM_TYPE_REAL32)
