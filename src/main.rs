@@ -62,6 +62,15 @@ struct VehicleArgs {
     /// [default: signing-N.key (N = instance) in the directory of --params-save].
     #[arg(long, value_name = "FILE")]
     signing_key: Option<PathBuf>,
+    /// Where the flight logs live, as PX4 keeps them: `DIR/log/YYYY-MM-DD/HH_MM_SS.ulg` (UTC),
+    /// listed and served by log download (LOG_REQUEST_LIST / LOG_REQUEST_DATA, erased by
+    /// LOG_ERASE) [default: the directory of --params-save].
+    #[arg(long, value_name = "DIR")]
+    log_dir: Option<PathBuf>,
+    /// Record every MAVLink frame of the ground-station links, both ways, in this telemetry log
+    /// (QGC's and MAVProxy's .tlog: per frame a big-endian Unix time in µs, then the frame).
+    #[arg(long, value_name = "FILE")]
+    tlog: Option<PathBuf>,
 }
 
 /// `autopilot sim`'s own options.
@@ -217,6 +226,8 @@ fn run_options(v: &VehicleArgs, plant: std::net::SocketAddr) -> anyhow::Result<r
             .signing_key
             .clone()
             .unwrap_or_else(|| params_dir.join(format!("signing-{}.key", v.instance))),
+        log_dir: v.log_dir.clone().unwrap_or_else(|| params_dir.to_path_buf()),
+        tlog: v.tlog.clone(),
         lockstep_cpu: None,
     })
 }

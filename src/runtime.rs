@@ -13,7 +13,7 @@ use crate::flight::plan::Plan;
 use crate::link::ground::mission::{self, PlanFiles};
 use crate::link::ground::outbox::status_text;
 use crate::link::ground::{signing, Effect, GroundStation, Outbox};
-use crate::link::io::{Inbound, Io, IoConfig};
+use crate::link::io::{tlog, Inbound, Io, IoConfig};
 use crate::link::personality::Personality;
 use crate::link::sim::{SimEvent, SimLink};
 use crate::params::ParamStore;
@@ -60,6 +60,11 @@ pub struct RunOptions {
     /// The MAVLink 2 signing key file (read at start, no file = signing off; written on
     /// SETUP_SIGNING).
     pub signing_key_file: PathBuf,
+    /// Where the flight logs live: `<log_dir>/log/<YYYY-MM-DD>/<HH_MM_SS>.ulg` (log download
+    /// lists and serves them).
+    pub log_dir: PathBuf,
+    /// Record every frame of the ground-station links, both ways, in this `.tlog` file.
+    pub tlog: Option<PathBuf>,
     /// The CPU to pin the lockstep thread to (the plant runs on another): then waits for the
     /// plant always spin. `None`: the OS places it, and spinning is decided as
     /// [`SpinMode::Auto`] does.
@@ -117,6 +122,8 @@ impl Pending {
                     Effect::LoadParams { ack, .. } => ground.params_loaded(pilot, Err(STOPPED.into()), ack),
                     Effect::SavePlan { .. } => ground.plan_saved(Err(STOPPED.into())),
                     Effect::SetupSigning { route, .. } => signing::key_stored(Err(STOPPED.into()), route),
+                    // Its answers come from the I/O thread, which has gone.
+                    Effect::Logs(_) => Outbox::default(),
                 };
                 self.outbox.frames.extend(refused.frames);
             }
@@ -312,7 +319,9 @@ pub fn run(opts: RunOptions, stop: Arc<AtomicBool>, mut plant_gone: impl FnMut()
     let mut sim =
         SimLink::connect(opts.plant, spin).map_err(|e| anyhow::anyhow!("the simulator link to {}: {e}", opts.plant))?;
     let (waker, signing_key_file) = (Arc::new(sim.waker()?), opts.signing_key_file.clone());
-    let io = Io::start(IoConfig { instance: opts.instance, system_id: 1, waker, signing_key_file })?;
+    let (tlog, tlog_writer) = opts.tlog.as_deref().map(tlog::start).transpose()?.unzip();
+    let log_dir = opts.log_dir.clone();
+    let io = Io::start(IoConfig { instance: opts.instance, system_id: 1, waker, signing_key_file, log_dir, tlog })?;
     // After the I/O thread has started, so that only this thread is pinned.
     if let Some(cpu) = opts.lockstep_cpu {
         hil::transport::pin_to_cpu(cpu)
@@ -396,6 +405,9 @@ pub fn run(opts: RunOptions, stop: Arc<AtomicBool>, mut plant_gone: impl FnMut()
         c.resets
     );
     v.io.shutdown();
+    if let Some(w) = tlog_writer {
+        w.finish()?;
+    }
     if let Some(log) = v.log {
         log.finish()?;
     }

@@ -64,6 +64,7 @@ pub fn refused(gs: &GroundStation, pilot: &Pilot, from: Sender, message: &MavMes
             mission_denied(MavMissionType::MAV_MISSION_TYPE_MISSION, out);
             return true;
         }
+        M::LOG_ERASE(e) if gs.for_us(e.target_system, e.target_component) => {}
         M::SET_MODE(_)
         | M::SET_POSITION_TARGET_LOCAL_NED(_)
         | M::SET_POSITION_TARGET_GLOBAL_INT(_)

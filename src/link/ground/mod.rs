@@ -5,7 +5,8 @@
 //! * [`commands`]: COMMAND_LONG / COMMAND_INT, one function per MAV_CMD returning its MAV_RESULT;
 //! * [`modes`]: DO_SET_MODE and SET_MODE, decoded by the personality;
 //! * [`setpoints`]: the offboard set-point messages;
-//! * [`services`]: TIMESYNC, MAVLink FTP (refused: no files) and the log protocol (no logs);
+//! * [`services`]: TIMESYNC, MAVLink FTP (refused: no files) and the log protocol (handed to
+//!   the shell, which owns the log files);
 //! * [`signing`]: MAVLink 2 signing (the key, the check of every frame, SETUP_SIGNING);
 //! * [`mission`], [`sticks`]: the mission protocol and manual control;
 //! * [`authority`]: SYSID_ENFORCE, who may command (checked before any handler);

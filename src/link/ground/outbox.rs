@@ -1,5 +1,6 @@
 //! What goes in and out of the ground-station core.
 
+use super::services::logs::LogRequest;
 use super::signing::SecretKey;
 use crate::params::ParamStore;
 use hil::datagram::UnknownCommand;
@@ -104,6 +105,9 @@ pub enum Effect {
     /// atomically, then sign and check with it; the result goes back to
     /// [`crate::link::ground::signing::key_stored`].
     SetupSigning { key: Option<SecretKey>, timestamp: u64, route: Route },
+    /// A log protocol request: the shell lists, reads or erases the log files and answers the
+    /// client itself (LOG_ENTRY, LOG_DATA, STATUSTEXT; nothing comes back to the core).
+    Logs(LogRequest),
 }
 
 /// Everything one call of the core produced.

@@ -5,14 +5,14 @@
 //! * [`timesync`]: TIMESYNC requests are answered with simulated time;
 //! * [`ftp`]: MAVLink FTP; this vehicle has no file system, so every request is refused with
 //!   the protocol's NAK (clients then fall back, e.g. to PARAM_REQUEST_LIST);
-//! * [`logs`]: the log protocol; there are no logs, so the list is empty and every log has
-//!   no data;
+//! * [`logs`]: the log protocol, handed to the I/O thread, which owns the log files
+//!   ([`log_list`] decides the answers);
 //! * SETUP_SIGNING goes to [`super::signing`].
 //!
-//! Anything else (a GCS's own SYSTEM_TIME, its HEARTBEAT, LOG_REQUEST_END, LOG_ERASE) needs
-//! no answer and is ignored.
+//! Anything else (a GCS's own SYSTEM_TIME, its HEARTBEAT) needs no answer and is ignored.
 
 pub mod ftp;
+pub mod log_list;
 pub mod logs;
 pub mod timesync;
 
@@ -22,6 +22,7 @@ mod tests;
 use super::outbox::Outbox;
 use super::{GroundStation, Sender};
 use crate::pilot::Pilot;
+use logs::LogOp;
 use mavlink::dialects::common::MavMessage;
 
 /// Handles a message no other part of the core took.
@@ -33,10 +34,16 @@ pub fn handle(gs: &mut GroundStation, pilot: &mut Pilot, from: Sender, message: 
         MavMessage::FILE_TRANSFER_PROTOCOL(f) if gs.for_us(f.target_system, f.target_component) => {
             ftp::handle(from, f, out);
         }
-        MavMessage::LOG_REQUEST_LIST(l) if gs.for_us(l.target_system, l.target_component) => logs::list(from, out),
-        MavMessage::LOG_REQUEST_DATA(d) if gs.for_us(d.target_system, d.target_component) => {
-            logs::data(from, d, out);
+        MavMessage::LOG_REQUEST_LIST(l) if gs.for_us(l.target_system, l.target_component) => {
+            logs::request(from, LogOp::List { start: l.start, end: l.end }, out);
         }
+        MavMessage::LOG_REQUEST_DATA(d) if gs.for_us(d.target_system, d.target_component) => {
+            logs::request(from, LogOp::Data { id: d.id, ofs: d.ofs, count: d.count }, out);
+        }
+        MavMessage::LOG_REQUEST_END(e) if gs.for_us(e.target_system, e.target_component) => {
+            logs::request(from, LogOp::End, out);
+        }
+        MavMessage::LOG_ERASE(e) if gs.for_us(e.target_system, e.target_component) => logs::erase(pilot, from, out),
         MavMessage::SETUP_SIGNING(s) if gs.for_us(s.target_system, s.target_component) => {
             super::signing::setup(from, s, out);
         }

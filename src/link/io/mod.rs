@@ -16,9 +16,15 @@
 //! every outgoing frame is signed while a key is set. The key is read from its file at start
 //! (`--signing-key`, no file = signing off) and replaced on SETUP_SIGNING
 //! ([`Effect::SetupSigning`]), once the new file is written.
+//!
+//! Log download ([`logs`]) is served here, from the core's [`Effect::Logs`], so that its
+//! thousands of LOG_DATA messages never pass through the lockstep thread; `--tlog` records
+//! every frame of every link, both ways ([`tlog`]).
 
+pub mod logs;
 pub mod storage;
 pub mod tcp;
+pub mod tlog;
 pub mod udp;
 
 use super::ground::signing::{self, Refused, SecretKey, Signing};
@@ -114,6 +120,10 @@ pub struct IoConfig {
     /// The MAVLink 2 signing key file: read at start (missing: signing off), written on
     /// SETUP_SIGNING.
     pub signing_key_file: PathBuf,
+    /// `--log-dir`: the logs are `<log_dir>/log/<date>/<time>.ulg`.
+    pub log_dir: PathBuf,
+    /// Where every frame of the links is recorded (`--tlog`).
+    pub tlog: Option<tlog::Tlog>,
 }
 
 /// The signing check of every link, with its rate-limited log of refusals. One for all links
@@ -201,6 +211,7 @@ impl Io {
         endpoints.push(format!("tcp {} (server)", listener.local_addr()?));
         let (inbox_tx, inbox) = mpsc::channel(INBOX_CAPACITY);
         let (outbox, outbox_rx) = mpsc::channel(OUTBOX_CAPACITY);
+        let (log_work, log_rx) = mpsc::channel(logs::WORK_QUEUE);
         let counters = Arc::new(IoCounters::default());
         let shell = Shell {
             inbox: inbox_tx,
@@ -217,9 +228,12 @@ impl Io {
             gate,
             signing_key_file: cfg.signing_key_file,
             last_peer_log: None,
+            logs: logs::LogServer::new(&cfg.log_dir, log_work),
+            tlog: cfg.tlog,
         };
-        let thread =
-            std::thread::Builder::new().name("gcs-io".into()).spawn(move || shell.run(udp, listener, outbox_rx))?;
+        let thread = std::thread::Builder::new()
+            .name("gcs-io".into())
+            .spawn(move || shell.run(udp, listener, outbox_rx, log_rx))?;
         Ok(Self { inbox, outbox, counters, endpoints, thread: Some(thread) })
     }
 
@@ -313,6 +327,8 @@ struct Shell {
     gate: SharedGate,
     signing_key_file: PathBuf,
     last_peer_log: Option<Instant>,
+    logs: logs::LogServer,
+    tlog: Option<tlog::Tlog>,
 }
 
 impl Shell {
@@ -321,6 +337,7 @@ impl Shell {
         udp: Vec<(std::net::UdpSocket, udp::Peers)>,
         listener: std::net::TcpListener,
         mut outbox: mpsc::Receiver<ToIo>,
+        mut log_work: mpsc::Receiver<logs::LogWork>,
     ) {
         let rt = match tokio::runtime::Builder::new_current_thread().enable_io().build() {
             Ok(rt) => rt,
@@ -348,8 +365,13 @@ impl Shell {
                     r = api.recv_from(&mut buf1) => if let Ok((n, from)) = r { self.datagram(1, &buf1[..n], from) },
                     r = listener.accept() => if let Ok((stream, peer)) = r { self.accept(stream, peer, closed_tx.clone()) },
                     Some(peer) = closed.recv() => { self.conns.remove(&peer); }
+                    Some(work) = log_work.recv() => { let frames = self.logs.done(work); self.send(&sockets, frames) }
                     msg = outbox.recv() => match msg {
                         Some(ToIo::Frames(frames)) => self.send(&sockets, frames),
+                        Some(ToIo::Effect(Effect::Logs(request))) => {
+                            let frames = self.logs.request(request);
+                            self.send(&sockets, frames);
+                        }
                         Some(ToIo::Effect(e)) => self.effect(e),
                         None => break,
                     },
@@ -387,9 +409,13 @@ impl Shell {
     fn datagram(&mut self, channel: u8, bytes: &[u8], from: SocketAddr) {
         let route = Route { link: LinkId::Udp(channel), peer: from };
         let (mut delivered, mut refused) = (0usize, 0usize);
+        let mut recorded = tlog::TlogBatch::default();
         {
             let mut gate = lock(&self.gate);
             for_each_raw_frame(bytes, |raw| {
+                if self.tlog.is_some() {
+                    recorded.push(raw.frame);
+                }
                 if !gate.admit(&raw, from) {
                     refused += 1;
                     return;
@@ -404,6 +430,9 @@ impl Shell {
                 delivered += 1;
                 self.deliver(Inbound::Frame(incoming));
             });
+        }
+        if let Some(t) = &self.tlog {
+            t.record(recorded);
         }
         if delivered == 0 {
             // Refused frames are counted by the gate; anything else held nothing usable.
@@ -433,6 +462,7 @@ impl Shell {
             waker: Arc::clone(&self.waker),
             counters: Arc::clone(&self.counters),
             gate: Arc::clone(&self.gate),
+            tlog: self.tlog.clone(),
         };
         tokio::spawn(async move {
             link.serve(stream, rx).await;
@@ -461,6 +491,7 @@ impl Shell {
         let gate = Arc::clone(&self.gate);
         let mut gate = lock(&gate);
         let now = if gate.signing.is_on() { signing_now() } else { 0 };
+        let mut recorded = tlog::TlogBatch::default();
         for out in frames {
             let header = self.header;
             self.header.sequence = self.header.sequence.wrapping_add(1);
@@ -471,6 +502,9 @@ impl Shell {
                 }
             }
             gate.sign(&mut self.tx, now);
+            if self.tlog.is_some() {
+                recorded.push(&self.tx);
+            }
             targets.clear();
             match out.dest {
                 Dest::All => {
@@ -487,6 +521,9 @@ impl Shell {
             }
         }
         packer.finish(&mut deliver);
+        if let Some(t) = &self.tlog {
+            t.record(recorded);
+        }
     }
 
     /// File work on tokio's blocking pool; the result goes back to the lockstep thread.
@@ -507,6 +544,8 @@ impl Shell {
                 Effect::SetupSigning { key, timestamp, route } => {
                     Inbound::SigningSet { result: set_signing(&gate, &key_file, key, timestamp), route }
                 }
+                // Served by the shell's loop ([`logs`]), which answers the client itself.
+                Effect::Logs(_) => return,
             };
             // The queue only refuses when the lockstep thread has gone: the ack has no one to go to.
             if inbox.blocking_send(inbound).is_ok() && waker.wake().is_err() {

@@ -28,6 +28,8 @@ pub struct Connection {
     pub waker: Arc<hil::transport::Waker>,
     pub counters: Arc<IoCounters>,
     pub gate: SharedGate,
+    /// Where every frame is recorded (`--tlog`).
+    pub tlog: Option<super::tlog::Tlog>,
 }
 
 impl Connection {
@@ -55,9 +57,13 @@ impl Connection {
                 Ok(n) => n,
             };
             let mut any = false;
+            let mut recorded = super::tlog::TlogBatch::default();
             let mut gate = lock(&self.gate);
             parser.push_raw(&buf[..n], |raw| {
                 let Some(raw) = raw else { return IoCounters::add(&self.counters.malformed, 1) };
+                if self.tlog.is_some() {
+                    recorded.push(raw.frame);
+                }
                 if !gate.admit(&raw, self.peer) {
                     return;
                 }
@@ -77,6 +83,9 @@ impl Connection {
                 IoCounters::add(counter, 1);
             });
             drop(gate);
+            if let Some(t) = &self.tlog {
+                t.record(recorded);
+            }
             if any && self.waker.wake().is_err() {
                 tracing::error!("autopilot: cannot wake the lockstep thread");
             }

@@ -1,28 +1,50 @@
-//! The log protocol. This vehicle keeps no logs: LOG_REQUEST_LIST is answered with the one
-//! LOG_ENTRY that says so (id 0, num_logs 0, last_log_num 0, as PX4 sends it; MAVSDK and
-//! MAVProxy end their listing on it at once), and LOG_REQUEST_DATA of any log with a LOG_DATA
-//! of 0 bytes at the asked offset (the end of the log). LOG_REQUEST_END and LOG_ERASE need no
-//! answer.
+//! The log protocol, the core's side: LOG_REQUEST_LIST, LOG_REQUEST_DATA, LOG_REQUEST_END and
+//! LOG_ERASE addressed to us become an [`Effect::Logs`] for the I/O thread, which owns the log
+//! files and answers the client itself ([`crate::link::io::logs`]): a download is thousands of
+//! LOG_DATA messages, which must not pass through the lockstep thread. What the answers are is
+//! decided by the pure [`super::log_list`].
+//!
+//! LOG_ERASE is refused while armed (a STATUSTEXT: the protocol has no ack): the flight's log
+//! is being written. PX4 erases even then; ArduPilot refuses every log transfer while armed.
+//! Under SYSID_ENFORCE an erase from a foreign ground station is refused too
+//! ([`crate::link::ground::authority`]); listing and download are reading, open to all.
 
-use crate::link::ground::outbox::Outbox;
-use crate::link::ground::Sender;
-use mavlink::dialects::common::{MavMessage, LOG_DATA_DATA, LOG_ENTRY_DATA, LOG_REQUEST_DATA_DATA};
+use crate::link::ground::outbox::{Effect, Outbox, Route};
+use crate::link::ground::{refuse, Sender};
+use crate::pilot::Pilot;
 
-/// LOG_DATA.data's length.
-const LOG_DATA_LEN: usize = 90;
+/// Why an erase is refused while armed.
+pub const ERASE_ARMED: &str = "Log erase refused: disarm first";
 
-/// The LOG_ENTRY of an empty log list.
-pub fn no_logs() -> LOG_ENTRY_DATA {
-    LOG_ENTRY_DATA { time_utc: 0, size: 0, id: 0, num_logs: 0, last_log_num: 0 }
+/// One log request for the I/O thread.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LogOp {
+    /// LOG_REQUEST_LIST: ids `start..=end` (0xFFFF: to the last).
+    List { start: u16, end: u16 },
+    /// LOG_REQUEST_DATA: `count` bytes (0xFFFFFFFF: to the end) of log `id` from `ofs`.
+    Data { id: u16, ofs: u32, count: u32 },
+    /// LOG_REQUEST_END: stop sending.
+    End,
+    /// LOG_ERASE: delete every log.
+    Erase,
 }
 
-/// LOG_REQUEST_LIST: the empty list, to the sender.
-pub fn list(from: Sender, out: &mut Outbox) {
-    out.reply(from.route, MavMessage::LOG_ENTRY(no_logs()));
+/// A log request and where its answers go.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct LogRequest {
+    pub route: Route,
+    pub op: LogOp,
 }
 
-/// LOG_REQUEST_DATA: no bytes at the asked offset, to the sender.
-pub fn data(from: Sender, request: &LOG_REQUEST_DATA_DATA, out: &mut Outbox) {
-    let reply = LOG_DATA_DATA { ofs: request.ofs, id: request.id, count: 0, data: [0; LOG_DATA_LEN] };
-    out.reply(from.route, MavMessage::LOG_DATA(reply));
+/// Hands `op` from `from` to the I/O thread.
+pub fn request(from: Sender, op: LogOp, out: &mut Outbox) {
+    out.effects.push(Effect::Logs(LogRequest { route: from.route, op }));
+}
+
+/// LOG_ERASE: handed on while disarmed, refused while armed.
+pub fn erase(pilot: &Pilot, from: Sender, out: &mut Outbox) {
+    if pilot.armed() {
+        return refuse(out, ERASE_ARMED);
+    }
+    request(from, LogOp::Erase, out);
 }

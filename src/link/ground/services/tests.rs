@@ -484,39 +484,39 @@ fn every_ftp_request_is_answered_at_once_to_the_sender() {
 // ---------------------------------------------------------------------------------------------
 
 #[test]
-fn the_log_list_is_empty_and_every_log_has_no_data() {
+fn log_requests_go_to_the_shell_with_the_route_to_answer() {
+    use crate::link::ground::outbox::Effect;
+    use crate::link::ground::services::logs::{LogOp, LogRequest, ERASE_ARMED};
     for personality in BOTH {
         let mut rig = Rig::at(personality, 0, 0.0);
-        let list = MavMessage::LOG_REQUEST_LIST(LOG_REQUEST_LIST_DATA {
-            start: 0,
-            end: 0xFFFF,
-            target_system: 1,
-            target_component: 1,
-        });
-        let MavMessage::LOG_ENTRY(e) = only_reply(&rig.send(list)) else { panic!("expected LOG_ENTRY") };
-        assert_eq!((e.id, e.num_logs, e.last_log_num, e.time_utc, e.size), (0, 0, 0, 0, 0));
-        let data = MavMessage::LOG_REQUEST_DATA(LOG_REQUEST_DATA_DATA {
-            ofs: 1024,
-            count: 90,
-            id: 3,
-            target_system: 1,
-            target_component: 1,
-        });
-        let MavMessage::LOG_DATA(d) = only_reply(&rig.send(data)) else { panic!("expected LOG_DATA") };
-        assert_eq!((d.id, d.ofs, d.count), (3, 1024, 0));
-        assert!(d.data.iter().all(|&b| b == 0));
-        // END and ERASE need no answer.
-        let end = MavMessage::LOG_REQUEST_END(LOG_REQUEST_END_DATA { target_system: 1, target_component: 1 });
-        assert!(rig.send(end).is_empty());
-        let erase = MavMessage::LOG_ERASE(LOG_ERASE_DATA { target_system: 1, target_component: 1 });
-        assert!(rig.send(erase).is_empty());
-        // A list for another system is not ours to answer.
-        let other = MavMessage::LOG_REQUEST_LIST(LOG_REQUEST_LIST_DATA {
-            start: 0,
-            end: 0xFFFF,
-            target_system: 2,
-            target_component: 1,
-        });
-        assert!(rig.send(other).is_empty());
+        let effect_of = |rig: &mut Rig, msg: MavMessage| {
+            let out = rig.send(msg);
+            assert!(out.frames.is_empty(), "the shell answers, not the core: {:?}", out.frames);
+            match &out.effects[..] {
+                [Effect::Logs(LogRequest { route: r, op })] if *r == route() => *op,
+                other => panic!("expected one log request: {other:?}"),
+            }
+        };
+        let list = LOG_REQUEST_LIST_DATA { start: 2, end: 0xFFFF, target_system: 1, target_component: 1 };
+        assert_eq!(effect_of(&mut rig, MavMessage::LOG_REQUEST_LIST(list)), LogOp::List { start: 2, end: 0xFFFF });
+        let data = LOG_REQUEST_DATA_DATA { ofs: 1024, count: u32::MAX, id: 3, target_system: 0, target_component: 0 };
+        assert_eq!(
+            effect_of(&mut rig, MavMessage::LOG_REQUEST_DATA(data)),
+            LogOp::Data { id: 3, ofs: 1024, count: u32::MAX }
+        );
+        let end = LOG_REQUEST_END_DATA { target_system: 1, target_component: 1 };
+        assert_eq!(effect_of(&mut rig, MavMessage::LOG_REQUEST_END(end)), LogOp::End);
+        let erase = LOG_ERASE_DATA { target_system: 1, target_component: 1 };
+        assert_eq!(effect_of(&mut rig, MavMessage::LOG_ERASE(erase.clone())), LogOp::Erase);
+        // Requests for another system are not ours to answer.
+        let other = LOG_REQUEST_LIST_DATA { start: 0, end: 0xFFFF, target_system: 2, target_component: 1 };
+        assert!(rig.send(MavMessage::LOG_REQUEST_LIST(other)).is_empty());
+        let other = LOG_ERASE_DATA { target_system: 1, target_component: 7 };
+        assert!(rig.send(MavMessage::LOG_ERASE(other)).is_empty());
+        // Armed: the erase is refused with a STATUSTEXT (the protocol has no ack).
+        rig.pilot.apply(&crate::flight::Action::Arm).unwrap();
+        let out = rig.send(MavMessage::LOG_ERASE(erase));
+        assert!(out.effects.is_empty(), "{:?}", out.effects);
+        assert_eq!(texts(&out), [ERASE_ARMED]);
     }
 }
