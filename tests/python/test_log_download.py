@@ -12,8 +12,8 @@ as `<log-dir>/log/<YYYY-MM-DD>/<HH_MM_SS>.ulg` before the autopilot starts, then
   listing are answered (a 0-byte LOG_DATA and a STATUSTEXT), not ignored;
 * LOG_ERASE empties the list (MAVSDK's erase_all_log_files) and deletes the files, and is
   refused with a STATUSTEXT while armed;
-* a `.tlog` of a short session is read back by pymavlink's mavlogdump.py: HEARTBEATs both
-  ways, the client's COMMAND_LONG and the vehicle's COMMAND_ACK.
+* a `.tlog` of a short session (a UDP and a TCP client) is read back by pymavlink's
+  mavlogdump.py: HEARTBEATs both ways, the client's COMMAND_LONG and the vehicle's COMMAND_ACK.
 
 Instances > 9 share the API port 14549, so every client connects with udpout to the
 vehicle's own port (14580+N), which answers every peer.
@@ -43,6 +43,8 @@ SITL_INSTANCES = {"mavsdk": 55, "qgc": 56, "erase": 57, "armed": 58, "tlog": 59}
 pytestmark = pytest.mark.timeout(240)
 
 GCS = (255, 190)
+TCP_GCS = 245  # the system id of the TCP client of the tlog test
+TCP_BASE_PORT = 5760
 CHUNK = 90  # LOG_DATA.data
 BURST = 512 * CHUNK  # MAVSDK's and QGC's request size
 TO_THE_END = 0xFFFFFFFF
@@ -432,7 +434,12 @@ def test_a_tlog_of_a_session_is_read_by_mavlogdump(sitl_for, workdir):
         ack = link.recv("COMMAND_ACK")
         assert ack is not None and ack.command == mavutil.mavlink.MAV_CMD_REQUEST_MESSAGE
         link.conn.mav.heartbeat_send(mavutil.mavlink.MAV_TYPE_GCS, mavutil.mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+        # A TCP client too (MAVProxy's link): its frames are recorded as well.
+        tcp = mavutil.mavlink_connection(f"tcp:127.0.0.1:{TCP_BASE_PORT + 10 * sitl.instance}", source_system=TCP_GCS)
+        tcp.mav.heartbeat_send(mavutil.mavlink.MAV_TYPE_GCS, mavutil.mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+        assert tcp.recv_match(type="HEARTBEAT", blocking=True, timeout=5) is not None, "no HEARTBEAT over TCP"
         time.sleep(0.5)
+        tcp.close()
     finally:
         link.close()
     sitl.stop()
@@ -441,6 +448,7 @@ def test_a_tlog_of_a_session_is_read_by_mavlogdump(sitl_for, workdir):
     kinds = {(m["meta"]["type"], m["meta"]["srcSystem"]) for m in msgs}
     assert ("HEARTBEAT", 1) in kinds, "the vehicle's HEARTBEAT"
     assert ("HEARTBEAT", GCS[0]) in kinds, "the client's HEARTBEAT"
+    assert ("HEARTBEAT", TCP_GCS) in kinds, "the TCP client's HEARTBEAT"
     assert ("COMMAND_LONG", GCS[0]) in kinds, "the client's command"
     acks = [m for m in msgs if m["meta"]["type"] == "COMMAND_ACK" and m["meta"]["srcSystem"] == 1]
     assert acks and acks[0]["data"]["command"] == mavutil.mavlink.MAV_CMD_REQUEST_MESSAGE

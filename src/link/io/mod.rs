@@ -502,9 +502,6 @@ impl Shell {
                 }
             }
             gate.sign(&mut self.tx, now);
-            if self.tlog.is_some() {
-                recorded.push(&self.tx);
-            }
             targets.clear();
             match out.dest {
                 Dest::All => {
@@ -515,6 +512,10 @@ impl Shell {
                 }
                 Dest::Reply(Route { link: LinkId::Udp(ch), peer }) => targets.push(Target::Udp(ch, peer)),
                 Dest::Reply(Route { link: LinkId::Tcp, peer }) => targets.push(Target::Tcp(peer)),
+            }
+            // A frame with no one to go to (no peer yet) never reaches a link: not recorded.
+            if self.tlog.is_some() && !targets.is_empty() {
+                recorded.push(&self.tx);
             }
             for &t in &targets {
                 packer.push(t, &self.tx, &mut deliver);

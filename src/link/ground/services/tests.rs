@@ -520,3 +520,17 @@ fn log_requests_go_to_the_shell_with_the_route_to_answer() {
         assert_eq!(texts(&out), [ERASE_ARMED]);
     }
 }
+
+#[test]
+fn under_sysid_enforce_a_foreign_station_may_list_and_download_but_not_erase() {
+    use crate::link::ground::outbox::Effect;
+    use crate::params::Param;
+    let mut rig = Rig::at(Personality::Px4, 0, 0.0);
+    rig.pilot.set_param(Param::SYSID_ENFORCE, 1.0).unwrap();
+    rig.pilot.set_param(Param::SYSID_MYGCS, 200.0).unwrap();
+    let erase = rig.send(MavMessage::LOG_ERASE(LOG_ERASE_DATA { target_system: 1, target_component: 1 }));
+    assert!(erase.effects.is_empty(), "{:?}", erase.effects);
+    assert!(texts(&erase)[0].contains("SYSID_ENFORCE"), "{:?}", texts(&erase));
+    let list = LOG_REQUEST_LIST_DATA { start: 0, end: 0xFFFF, target_system: 1, target_component: 1 };
+    assert!(matches!(&rig.send(MavMessage::LOG_REQUEST_LIST(list)).effects[..], [Effect::Logs(_)]));
+}
