@@ -14,11 +14,12 @@
 //! * `time_utc` is the UTC time in the log's name (PX4 takes the file's mtime, which for a
 //!   log written in place is its end, not its start); a name that does not parse falls back to
 //!   the mtime;
-//! * an empty list is answered with one LOG_ENTRY of all zeros (the MAVLink spec and PX4 up to
-//!   v1.14; MAVSDK and MAVProxy end their listing on it at once);
+//! * an empty list is answered with one LOG_ENTRY of all zeros (the MAVLink spec, and PX4's
+//!   handler before its 2024 rewrite, which sends nothing; MAVSDK and MAVProxy end their
+//!   listing on it at once);
 //! * LOG_DATA carries 90-byte chunks from the asked offset on, the last one partial; a count
 //!   of 0xFFFFFFFF means to the end of the log; an offset at or past the end gets one LOG_DATA
-//!   of 0 bytes at that offset (PX4 up to v1.14; newer PX4 sends nothing);
+//!   of 0 bytes at that offset (PX4 before its 2024 rewrite; since then it sends nothing);
 //! * an unknown id, or a request before any listing, gets the same 0-byte LOG_DATA plus a
 //!   STATUSTEXT saying why (PX4 stays silent, so clients wait for their timeout).
 
@@ -140,7 +141,7 @@ impl Listing {
 
     /// The LOG_ENTRY messages answering LOG_REQUEST_LIST(`start`, `end`): ids `start..=end`,
     /// both clamped to the last log (a range past the end still gets the last entry, as PX4
-    /// v1.14 clamps it), or the one all-zero entry of an empty list.
+    /// clamped it before its 2024 rewrite), or the one all-zero entry of an empty list.
     pub fn entries(&self, start: u16, end: u16) -> Vec<LOG_ENTRY_DATA> {
         let Some(last) = self.count().checked_sub(1) else {
             return vec![LOG_ENTRY_DATA { time_utc: 0, size: 0, id: 0, num_logs: 0, last_log_num: 0 }];
