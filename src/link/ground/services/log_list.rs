@@ -14,9 +14,9 @@
 //! * `time_utc` is the UTC time in the log's name (PX4 takes the file's mtime, which for a
 //!   log written in place is its end, not its start); a name that does not parse falls back to
 //!   the mtime;
-//! * an empty list is answered with one LOG_ENTRY of all zeros (the MAVLink spec, and PX4's
-//!   handler before its 2024 rewrite, which sends nothing; MAVSDK and MAVProxy end their
-//!   listing on it at once);
+//! * an empty list is answered with one LOG_ENTRY of all zeros (the MAVLink spec; PX4's
+//!   handler did so before its 2024 rewrite, which sends nothing); MAVSDK and MAVProxy end
+//!   their listing on it at once;
 //! * LOG_DATA carries 90-byte chunks from the asked offset on, the last one partial; a count
 //!   of 0xFFFFFFFF means to the end of the log; an offset at or past the end gets one LOG_DATA
 //!   of 0 bytes at that offset (PX4 before its 2024 rewrite; since then it sends nothing);
