@@ -44,7 +44,9 @@ struct VehicleArgs {
     #[arg(long, value_name = "FILE")]
     log: Option<PathBuf>,
     /// Where the ULog flight logs go: DIR/log/YYYY-MM-DD/HH_MM_SS.ulg (UTC at the log's
-    /// start; SDLOG_MODE says when logs run) [default: the directory of --params-save].
+    /// start; SDLOG_MODE says when logs run), listed and served by log download
+    /// (LOG_REQUEST_LIST / LOG_REQUEST_DATA, erased by LOG_ERASE) [default: the directory of
+    /// --params-save].
     #[arg(long, value_name = "DIR")]
     log_dir: Option<PathBuf>,
     /// Stop after this much simulated time (s).
@@ -66,6 +68,10 @@ struct VehicleArgs {
     /// [default: signing-N.key (N = instance) in the directory of --params-save].
     #[arg(long, value_name = "FILE")]
     signing_key: Option<PathBuf>,
+    /// Record every MAVLink frame of the ground-station links, both ways, in this telemetry log
+    /// (QGC's and MAVProxy's .tlog: per frame a big-endian Unix time in µs, then the frame).
+    #[arg(long, value_name = "FILE")]
+    tlog: Option<PathBuf>,
 }
 
 /// `autopilot sim`'s own options.
@@ -241,6 +247,7 @@ fn run_options(v: &VehicleArgs, plant: std::net::SocketAddr) -> anyhow::Result<r
             .signing_key
             .clone()
             .unwrap_or_else(|| params_dir.join(format!("signing-{}.key", v.instance))),
+        tlog: v.tlog.clone(),
         lockstep_cpu: None,
         replay: None,
         log_info: start_info(v)?,

@@ -13,7 +13,7 @@ use crate::flight::plan::Plan;
 use crate::link::ground::mission::{self, PlanFiles};
 use crate::link::ground::outbox::status_text;
 use crate::link::ground::{signing, Effect, GroundStation, Outbox};
-use crate::link::io::{Io, IoConfig};
+use crate::link::io::{tlog, Io, IoConfig};
 use crate::link::personality::Personality;
 use crate::link::sim::{SimEvent, SimLink};
 use crate::params::ParamStore;
@@ -53,7 +53,8 @@ pub struct RunOptions {
     pub home: Home,
     /// CSV of the autopilot's measured state and commands at every step.
     pub log: Option<PathBuf>,
-    /// Where the ULog flight logs go (`<log_dir>/log/<date>/<time>.ulg`, [`crate::ulog`]).
+    /// Where the ULog flight logs go, `<log_dir>/log/<YYYY-MM-DD>/<HH_MM_SS>.ulg`
+    /// ([`crate::ulog`]); log download lists and serves them.
     pub log_dir: PathBuf,
     /// How the plant was started (scenario, seed, extra arguments), for the flight log.
     pub sim_args: String,
@@ -67,6 +68,8 @@ pub struct RunOptions {
     /// The MAVLink 2 signing key file (read at start, no file = signing off; written on
     /// SETUP_SIGNING).
     pub signing_key_file: PathBuf,
+    /// Record every frame of the ground-station links, both ways, in this `.tlog` file.
+    pub tlog: Option<PathBuf>,
     /// The CPU to pin the lockstep thread to (the plant runs on another): then waits for the
     /// plant always spin. `None`: the OS places it, and spinning is decided as
     /// [`SpinMode::Auto`] does.
@@ -146,6 +149,8 @@ impl Pending {
                     Effect::LoadParams { ack, .. } => ground.params_loaded(pilot, Err(STOPPED.into()), ack),
                     Effect::SavePlan { .. } => ground.plan_saved(Err(STOPPED.into())),
                     Effect::SetupSigning { route, .. } => signing::key_stored(Err(STOPPED.into()), route),
+                    // Its answers come from the I/O thread, which has gone.
+                    Effect::Logs(_) => Outbox::default(),
                 };
                 flight_log.outbox(&refused);
                 self.outbox.frames.extend(refused.frames);
@@ -235,6 +240,8 @@ struct Vehicle {
     sim: SimLink,
     /// The ground-station links; none in a replay.
     io: Option<Io>,
+    /// The `--tlog` recorder's writer thread.
+    tlog_writer: Option<tlog::TlogWriter>,
     /// The inputs from outside the plant, recorded while the flight log wants them.
     journal: Option<Recorder>,
     /// The journal being replayed.
@@ -400,11 +407,14 @@ impl Vehicle {
         let mut sim = SimLink::connect(opts.plant, spin)
             .map_err(|e| anyhow::anyhow!("the simulator link to {}: {e}", opts.plant))?;
         let script = opts.replay.take();
-        let io = if script.is_some() {
-            None
+        let (io, tlog_writer) = if script.is_some() {
+            (None, None)
         } else {
             let (waker, signing_key_file) = (Arc::new(sim.waker()?), opts.signing_key_file.clone());
-            Some(Io::start(IoConfig { instance: opts.instance, system_id: 1, waker, signing_key_file })?)
+            let (tlog, tlog_writer) = opts.tlog.as_deref().map(tlog::start).transpose()?.unzip();
+            let log_dir = opts.log_dir.clone();
+            let config = IoConfig { instance: opts.instance, system_id: 1, waker, signing_key_file, log_dir, tlog };
+            (Some(Io::start(config)?), tlog_writer)
         };
         // After the I/O thread has started, so that only this thread is pinned.
         if let Some(cpu) = opts.lockstep_cpu {
@@ -425,6 +435,7 @@ impl Vehicle {
         let mut v = Vehicle {
             sim,
             io,
+            tlog_writer,
             // A journal only for logs that start at boot: a replay needs every input.
             journal: matches!(opts.params.get(crate::params::Param::SDLOG_MODE) as i32, 1 | 2).then(Recorder::default),
             script,
@@ -511,6 +522,9 @@ pub fn run(mut opts: RunOptions, stop: Arc<AtomicBool>, mut plant_gone: impl FnM
     );
     if let Some(io) = v.io.take() {
         io.shutdown();
+    }
+    if let Some(w) = v.tlog_writer.take() {
+        w.finish()?;
     }
     v.flight_log.finish();
     if let Some(left) = v.script.as_ref().map(Script::len).filter(|&n| n > 0) {
