@@ -38,7 +38,7 @@ from conftest import start_sitl
 from mavsdk import ComponentType, Configuration, ConnectionResult, Mavsdk
 from mavsdk.plugins.log_files import LogFiles, LogFilesError, LogFilesResult
 
-SITL_INSTANCES = {"mavsdk": 55, "qgc": 56, "erase": 57, "armed": 58, "tlog": 59}
+SITL_INSTANCES = {"mavsdk": 55, "qgc": 56, "erase": 57, "armed": 58, "tlog": 59, "flight": 69}
 
 pytestmark = pytest.mark.timeout(240)
 
@@ -264,6 +264,32 @@ def test_a_10_mb_log_downloads_byte_identical_with_mavsdk(sitl_for, workdir):
         sdk.close()
 
 
+def test_mavsdk_downloads_the_flights_own_ulog_byte_identical(sitl_for, workdir):
+    """The log the ULog writer is writing (SDLOG_MODE 0: from arming), fetched while it grows:
+    the download is the file as it was at the listing, and pyulog reads it."""
+    from pyulog import ULog
+
+    sitl = sitl_for("flight", extra=["--takeoff", "3"])
+    sdk = Sdk(sitl)
+    try:
+        deadline, entries = time.monotonic() + 30, []
+        while time.monotonic() < deadline and not (entries and entries[-1].size_bytes > 200_000):
+            time.sleep(0.5)
+            entries = sdk.entries()
+        assert entries and entries[-1].size_bytes > 200_000, f"the flight's log was not listed: {entries}"
+        entry = entries[-1]
+        path = workdir / "flight.ulg"
+        sdk.download(entry, path, timeout=60)
+        (on_disk,) = (workdir / "logs").glob("log/*/*.ulg")
+        got = path.read_bytes()
+        assert len(got) == entry.size_bytes
+        assert on_disk.read_bytes()[: len(got)] == got
+        topics = {d.name for d in ULog(str(path)).data_list}
+        assert {"vehicle_attitude", "vehicle_local_position", "adaptive_rate_control"} <= topics, topics
+    finally:
+        sdk.close()
+
+
 # ---- QGroundControl-style pymavlink client ------------------------------------------------------
 
 
@@ -404,7 +430,8 @@ def test_log_erase_is_refused_while_armed(sitl_for, workdir):
             link.recv("STATUSTEXT", timeout=0.2)
         assert any("disarm first" in t for t in link.texts), link.texts
         assert all(p.exists() for p, _ in logs)
-        assert len(link.listing()) == 2
+        # The two, and the flight's own log (SDLOG_MODE 0 starts one at arming), still there.
+        assert len(link.listing()) == 3
     finally:
         link.close()
 
