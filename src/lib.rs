@@ -19,6 +19,7 @@ pub mod launcher;
 pub mod link;
 pub mod params;
 pub mod pilot;
+pub mod plotting;
 pub mod runtime;
 pub mod steplog;
 pub mod tuning;
