@@ -17,6 +17,7 @@ pub mod flight;
 pub mod fsutil;
 pub mod launcher;
 pub mod link;
+pub mod logplot;
 pub mod params;
 pub mod pilot;
 pub mod plotting;

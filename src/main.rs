@@ -10,6 +10,7 @@ use autopilot::params::{self, Param, ParamStore};
 use autopilot::{launcher, runtime};
 use clap::{Parser, Subcommand};
 use hil::geo::Home;
+use std::io::Write as _;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -155,6 +156,19 @@ enum Command {
     },
     /// Reproduce the paper's simulation study in process (Tables 2-5, Figures 3-12).
     Repro(ReproArgs),
+    /// Figures (PNG and SVG) of one flight from a ULog file (.ulg) or a `--log` CSV.
+    Plot(PlotArgs),
+}
+
+/// `autopilot plot`'s options.
+#[derive(clap::Args)]
+struct PlotArgs {
+    /// The flight log: a ULog file or the per-step CSV of `--log`.
+    #[arg(value_name = "FILE")]
+    file: PathBuf,
+    /// Output directory [default: FILE without its extension, plus `_plots`].
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
 }
 
 #[derive(Subcommand)]
@@ -349,6 +363,20 @@ fn repro(a: ReproArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+fn plot(a: PlotArgs) -> anyhow::Result<()> {
+    let out = a.out.unwrap_or_else(|| autopilot::logplot::default_out_dir(&a.file));
+    let report = autopilot::logplot::plot_file(&a.file, &out)?;
+    // Written, not printed: a closed pipe (`| head`) is an error to report, not a panic.
+    let mut stdout = std::io::stdout().lock();
+    for path in &report.written {
+        writeln!(stdout, "wrote {}", path.display())?;
+    }
+    for note in &report.skipped {
+        writeln!(stdout, "skipped {note}")?;
+    }
+    Ok(())
+}
+
 fn main() -> anyhow::Result<()> {
     let _logging = init_logging();
     match Cli::parse().command {
@@ -362,5 +390,6 @@ fn main() -> anyhow::Result<()> {
         }
         Command::Sim { vehicle, sim: args } => sim(vehicle, args),
         Command::Repro(args) => repro(args),
+        Command::Plot(args) => plot(args),
     }
 }

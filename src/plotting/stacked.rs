@@ -54,7 +54,7 @@ pub struct StackedFigure {
 /// Greedy rows for labels starting at `starts` (sorted by time) of `widths` (time units):
 /// the first row whose last label ends before this one starts.
 fn label_rows(starts: &[f64], widths: &[f64]) -> Vec<usize> {
-    let mut row_end = vec![f64::NEG_INFINITY; EVENT_ROWS];
+    let mut row_end = [f64::NEG_INFINITY; EVENT_ROWS];
     starts
         .iter()
         .zip(widths)
@@ -82,8 +82,25 @@ impl StackedFigure {
         m
     }
 
-    /// The strip of marker labels above the panels.
-    fn draw_event_strip<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>, markers: &[&Marker]) -> Result<()>
+    /// Label texts and rows of `markers` on a time axis `width_px` wide.
+    fn layout_labels(&self, markers: &[&Marker], width_px: f64) -> (Vec<String>, Vec<usize>) {
+        let (t0, t1) = self.t_range;
+        let per_px = (t1 - t0) / width_px.max(1.0);
+        let labels: Vec<String> = markers.iter().map(|m| short(&m.label)).collect();
+        let widths: Vec<f64> =
+            labels.iter().map(|l| (l.chars().count() as f64 * EVENT_CHAR_WIDTH + 10.0) * per_px).collect();
+        let starts: Vec<f64> = markers.iter().map(|m| m.t).collect();
+        let rows = label_rows(&starts, &widths);
+        (labels, rows)
+    }
+
+    /// The strip of marker labels above the panels, `rows` label rows high.
+    fn draw_event_strip<DB: DrawingBackend>(
+        &self,
+        area: &DrawingArea<DB, Shift>,
+        markers: &[&Marker],
+        rows: usize,
+    ) -> Result<()>
     where
         DB::ErrorType: 'static,
     {
@@ -92,23 +109,19 @@ impl StackedFigure {
             .margin_left(MARGIN_LEFT)
             .margin_right(MARGIN_RIGHT)
             .y_label_area_size(Y_LABEL_AREA)
-            .build_cartesian_2d(t0..t1, 0.0..EVENT_ROWS as f64)?;
+            .build_cartesian_2d(t0..t1, 0.0..rows as f64)?;
         let width_px = f64::from(chart.plotting_area().dim_in_pixel().0.max(1));
         let per_px = (t1 - t0) / width_px;
-        let labels: Vec<String> = markers.iter().map(|m| short(&m.label)).collect();
-        let widths: Vec<f64> =
-            labels.iter().map(|l| (l.chars().count() as f64 * EVENT_CHAR_WIDTH + 10.0) * per_px).collect();
-        let starts: Vec<f64> = markers.iter().map(|m| m.t).collect();
-        let rows = label_rows(&starts, &widths);
-        for ((m, label), row) in markers.iter().zip(&labels).zip(rows) {
+        let (labels, label_rows) = self.layout_labels(markers, width_px);
+        for ((m, label), row) in markers.iter().zip(&labels).zip(label_rows) {
             let style = (FONT, EVENT_FONT).into_text_style(area).color(&m.color);
-            let top = EVENT_ROWS as f64 - row as f64;
+            let top = rows as f64 - row as f64;
             chart.draw_series(std::iter::once(PatternPath::new(
                 vec![(m.t, 0.0), (m.t, top)],
                 Stroke::Marker,
                 m.color.stroke_width(1),
             )))?;
-            chart.draw_series(std::iter::once(Text::new(label.clone(), (m.t + 3.0 * per_px, top - 0.05), style)))?;
+            chart.draw_series(std::iter::once(Text::new(label.clone(), (m.t + 3.0 * per_px, top), style)))?;
         }
         Ok(())
     }
@@ -127,8 +140,11 @@ impl Figure for StackedFigure {
         let mut body = root.titled(&self.caption, (FONT, CAPTION_FONT))?;
         let markers = self.visible_markers();
         if !markers.is_empty() {
-            let (strip, rest) = body.split_vertically(EVENT_ROWS as u32 * EVENT_ROW + 6);
-            self.draw_event_strip(&strip, &markers)?;
+            // The rows the labels need, on the time axis width the panels will have.
+            let width = f64::from(body.dim_in_pixel().0.saturating_sub(MARGIN_LEFT + Y_LABEL_AREA + MARGIN_RIGHT));
+            let rows = self.layout_labels(&markers, width).1.into_iter().max().unwrap_or(0) + 1;
+            let (strip, rest) = body.split_vertically(rows as u32 * EVENT_ROW + 6);
+            self.draw_event_strip(&strip, &markers, rows)?;
             body = rest;
         }
         let (t0, t1) = self.t_range;

@@ -139,7 +139,7 @@ impl<P, DB: DrawingBackend> Drawable<DB> for PatternPath<P> {
             a = b;
         }
         if on && dash.len() > 1 {
-            backend.draw_path(dash.into_iter(), &self.style)?;
+            backend.draw_path(dash, &self.style)?;
         }
         Ok(())
     }

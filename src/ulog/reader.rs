@@ -262,7 +262,7 @@ impl ULog {
 
     /// The parameter's value at time `timestamp` (initial value, then the changes up to it).
     pub fn parameter_at(&self, name: &str, timestamp: u64) -> Option<&Value> {
-        let changed = self.parameter_changes.iter().filter(|c| c.name == name && c.timestamp <= timestamp).last();
+        let changed = self.parameter_changes.iter().rfind(|c| c.name == name && c.timestamp <= timestamp);
         changed.map(|c| &c.value).or_else(|| self.parameters.get(name))
     }
 }
