@@ -1,8 +1,9 @@
 //! The autopilot: flight-control math of the paper ([`control`]), the vehicle's state machine
 //! ([`flight`]), the lockstep step ([`pilot`]), state estimation ([`estimator`]), parameters
 //! ([`params`], [`tuning`]), MAVLink links ([`link`]) with the process around them
-//! ([`runtime`], [`launcher`]), and the in-process experiment harness that reproduces the
-//! paper's simulation study ([`experiment`]).
+//! ([`runtime`], [`launcher`]), the in-process experiment harness that reproduces the
+//! paper's simulation study ([`experiment`]), flight logs ([`ulog`], [`steplog`]) and their
+//! figures ([`logplot`]), drawn by [`plotting`] as the paper's figures are.
 //!
 //! What may use what: `control` is pure math (nalgebra only: no I/O, no clocks, no async);
 //! `flight` uses `control`; `link` never does control math; `experiment` flies the `plant`

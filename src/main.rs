@@ -374,6 +374,9 @@ fn plot(a: PlotArgs) -> anyhow::Result<()> {
     for note in &report.skipped {
         writeln!(stdout, "skipped {note}")?;
     }
+    for note in &report.notes {
+        writeln!(stdout, "note: {note}")?;
+    }
     Ok(())
 }
 

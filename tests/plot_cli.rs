@@ -221,6 +221,7 @@ fn plot_draws_every_figure_of_a_ulog_with_its_events() {
         ],
     );
     check_figures(&out, "flight", &[("position", events)]);
+    assert!(stdout.contains("note: flight.ulg is cut short at byte"), "{stdout}");
     // No battery_status in this log: skipped with a note, not a crash.
     assert!(stdout.contains("skipped battery"), "{stdout}");
     assert!(!out.join("flight_battery.png").exists());

@@ -8,11 +8,12 @@ use crate::plotting::{
 use anyhow::Result;
 use std::path::{Path, PathBuf};
 
-/// What `autopilot plot` wrote, and what it skipped (and why).
+/// What `autopilot plot` wrote, what it skipped (and why), and what it noticed in the file.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Report {
     pub written: Vec<PathBuf>,
     pub skipped: Vec<String>,
+    pub notes: Vec<String>,
 }
 
 /// A figure to write, or the reason it is skipped.
@@ -76,6 +77,11 @@ fn curve(label: &str, i: usize, s: &Series) -> Curve<(f64, f64)> {
     Curve::xy(label, color(i), Stroke::nth(i), s.iter().copied())
 }
 
+/// The only curve of its panel: a colour of its own, solid (a pattern only blurs noisy data).
+fn alone(label: &str, i: usize, s: &Series) -> Curve<(f64, f64)> {
+    Curve::xy(label, color(i), Stroke::Solid, s.iter().copied())
+}
+
 fn reference(label: &str, s: &Series) -> Curve<(f64, f64)> {
     Curve::xy(label, REFERENCE, Stroke::Reference, s.iter().copied())
 }
@@ -136,12 +142,12 @@ fn torques(d: &FlightData, c: &Ctx) -> Result<Built, String> {
         .enumerate()
         .map(|(i, n)| Panel {
             y_desc: format!("{n} (N·m, {})", d.frames.body),
-            curves: vec![curve("torque command", i, &tau[i])],
+            curves: vec![alone("torque command", i, &tau[i])],
         })
         .collect();
     if let Some(thrust) = &d.thrust {
         let desc = if d.frames.body == "FRD" { "thrust z (N, FRD)" } else { "thrust u (N)" };
-        panels.push(Panel { y_desc: desc.into(), curves: vec![curve("thrust command", 3, thrust)] });
+        panels.push(Panel { y_desc: desc.into(), curves: vec![alone("thrust command", 3, thrust)] });
     }
     Ok(c.stacked(d, "torque and thrust commands", panels))
 }
@@ -211,9 +217,9 @@ fn path_top(d: &FlightData, _c: &Ctx) -> Result<Built, String> {
 fn battery(d: &FlightData, c: &Ctx) -> Result<Built, String> {
     let b = d.battery.as_ref().ok_or_else(|| missing("battery_status"))?;
     let panels = vec![
-        Panel { y_desc: "voltage (V)".into(), curves: vec![curve("voltage", 0, &b.voltage)] },
-        Panel { y_desc: "current (A)".into(), curves: vec![curve("current", 1, &b.current)] },
-        Panel { y_desc: "remaining (0..1)".into(), curves: vec![curve("remaining", 2, &b.remaining)] },
+        Panel { y_desc: "voltage (V)".into(), curves: vec![alone("voltage", 0, &b.voltage)] },
+        Panel { y_desc: "current (A)".into(), curves: vec![alone("current", 1, &b.current)] },
+        Panel { y_desc: "remaining (0..1)".into(), curves: vec![alone("remaining", 2, &b.remaining)] },
     ];
     Ok(c.stacked(d, "battery", panels))
 }

@@ -37,10 +37,17 @@ pub fn plot_file(file: &Path, out: &Path) -> Result<Report> {
     if bytes.is_empty() {
         bail!("{}: the file is empty", file.display());
     }
+    let mut notes = Vec::new();
     let data = if bytes.starts_with(&MAGIC[..4]) {
         let log = ULog::read(file)?;
         if log.topics.iter().all(|t| t.is_empty()) {
             bail!("{}: the ULog file holds no data records", file.display());
+        }
+        if let Some(at) = log.truncated {
+            notes.push(format!("{name} is cut short at byte {at}: read up to its last whole message"));
+        }
+        if !log.warnings.is_empty() {
+            notes.push(format!("{name}: {} malformed messages skipped ({})", log.warnings.len(), log.warnings[0]));
         }
         from_ulog::flight_data(&log, &name)
     } else {
@@ -49,5 +56,7 @@ pub fn plot_file(file: &Path, out: &Path) -> Result<Report> {
         })?;
         from_csv::flight_data(text, &name).with_context(|| format!("{}: a bad step-log CSV", file.display()))?
     };
-    figures::write_all(&data, out, &stem)
+    let mut report = figures::write_all(&data, out, &stem)?;
+    report.notes = notes;
+    Ok(report)
 }
