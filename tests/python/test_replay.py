@@ -123,6 +123,16 @@ def test_a_flight_driven_by_a_ground_station_replays_bit_identically(tmp_path):
     assert inputs >= 4, r.stdout  # heartbeats, the parameter, the reposition, the unknown command
     assert (out / "replay.csv").read_bytes() == flown.read_bytes()
 
+    # The same log, drawn: the figures of a real flight, its mode changes marked.
+    figures = tmp_path / "figures"
+    r = subprocess.run([str(AUTOPILOT_BIN), "plot", str(log), "--out", str(figures)], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stdout + r.stderr
+    for name in ("attitude", "rates", "torques", "motors", "theta1", "theta2", "theta3", "position", "path_top"):
+        (png,) = figures.glob(f"*_{name}.png")
+        (svg,) = figures.glob(f"*_{name}.svg")
+        assert png.stat().st_size > 20_000, png
+    assert "AUTO_LOITER" in (figures / svg.name.replace("path_top", "position")).read_text()
+
 
 def test_a_log_that_does_not_start_at_boot_is_refused(tmp_path):
     args = sim_args(SHORT_INSTANCE, tmp_path, "max", 3.0, params_file(tmp_path, 0))
