@@ -43,6 +43,10 @@ struct VehicleArgs {
     /// CSV of the autopilot's state and commands at every step.
     #[arg(long, value_name = "FILE")]
     log: Option<PathBuf>,
+    /// CSV of the plant's truth report at every step: t, true inertia ix,iy,iz (kg m^2),
+    /// disturbance w2_p,w2_q,w2_r (rad/s^2, FLU).
+    #[arg(long, value_name = "FILE")]
+    truth: Option<PathBuf>,
     /// Stop after this much simulated time (s).
     #[arg(long, value_name = "S")]
     max_time: Option<f64>,
@@ -208,6 +212,7 @@ fn run_options(v: &VehicleArgs, plant: std::net::SocketAddr) -> anyhow::Result<r
         plan,
         home: Home::default(),
         log: v.log.clone(),
+        truth_log: v.truth.clone(),
         max_time: v.max_time,
         personality: Personality::parse(&v.personality)
             .ok_or_else(|| anyhow::anyhow!("--personality {}: use px4 or ardupilot", v.personality))?,

@@ -272,6 +272,11 @@ impl Pilot {
                 self.notices.push(format!("plan step {a:?} at t = {t:.3} s refused: {why}"));
             }
         }
+        for (p, v) in self.plan.due_params(t) {
+            if let Err(why) = self.set_param(p, v) {
+                self.notices.push(format!("plan step {} = {v} at t = {t:.3} s refused: {why}", p.name()));
+            }
+        }
         let (reference, attitude) = match self.flight.update(t, m) {
             Command::Off => {
                 self.release_guard();

@@ -50,6 +50,8 @@ pub struct RunOptions {
     pub home: Home,
     /// CSV of the autopilot's measured state and commands at every step.
     pub log: Option<PathBuf>,
+    /// CSV of the plant's truth report (inertia, w2) at every step ([`crate::steplog`]).
+    pub truth_log: Option<PathBuf>,
     /// Stop after this much simulated time.
     pub max_time: Option<f64>,
     pub personality: Personality,
@@ -208,6 +210,9 @@ struct Vehicle {
     pilot: Pilot,
     ground: GroundStation,
     log: Option<StepLog>,
+    truth_log: Option<StepLog>,
+    /// Scratch: the requests for the plant that go with a step's answer.
+    requests: Vec<mavlink::dialects::common::MavMessage>,
     pending: Pending,
     span: Span,
     sim_time_usec: u64,
@@ -225,11 +230,17 @@ impl Vehicle {
             Some(m) => self.pilot.step(time_usec, &m),
             None => Actuation::Off,
         };
+        let mut out = Outbox::default();
+        self.ground.plant_step(&self.pilot, self.sim.take_replies(), &mut self.requests, &mut out);
+        self.requests.drain(..).for_each(|r| self.sim.queue(r));
         self.sim.answer(time_usec, &cmd);
         if let (Some(log), Some(m)) = (self.log.as_mut(), self.pilot.last_measurement) {
             log.row(time_usec, &m, &self.pilot.last_output.unwrap_or_default());
         }
-        let mut out = Outbox::default();
+        if let (Some(log), Some(truth)) = (self.truth_log.as_mut(), self.sim.truth()) {
+            log.truth_row(&truth);
+        }
+        self.ground.gps_fix = self.sim.gps_fix(time_usec);
         self.ground.sensors = self.sim.sensor().cloned();
         self.ground.telemetry_due(&self.pilot, time_usec, &mut out);
         self.ground.after_step(&mut self.pilot, &mut out);
@@ -283,6 +294,9 @@ impl Vehicle {
         self.event(MavSeverity::MAV_SEVERITY_WARNING, "Simulator restarted, resuming", &log);
         self.pilot.simulator_reset();
         self.estimator.reset();
+        let mut out = Outbox::default();
+        self.ground.plant.reconnected(&mut out);
+        self.pending.add(out, true);
         self.ground.telemetry.rebase();
         self.sim_time_usec = 0;
     }
@@ -325,6 +339,7 @@ pub fn run(opts: RunOptions, stop: Arc<AtomicBool>, mut plant_gone: impl FnMut()
         io.endpoints.join(", ")
     ));
     let log = opts.log.as_deref().map(StepLog::create).transpose()?;
+    let truth_log = opts.truth_log.as_deref().map(StepLog::create_truth).transpose()?;
     let files = PlanFiles { dir: opts.plans_dir.clone(), instance: opts.instance };
     let plans = files.load().map_err(|e| anyhow::anyhow!("stored plan {e} (fix or delete the file)"))?;
     let mut v = Vehicle {
@@ -334,6 +349,8 @@ pub fn run(opts: RunOptions, stop: Arc<AtomicBool>, mut plant_gone: impl FnMut()
         pilot: Pilot::new(opts.params, opts.plan),
         ground: GroundStation::new(opts.personality, opts.home, opts.params_file.clone()),
         log,
+        truth_log,
+        requests: Vec::new(),
         pending: Pending::new(),
         span: Span::default(),
         sim_time_usec: 0,
@@ -397,6 +414,9 @@ pub fn run(opts: RunOptions, stop: Arc<AtomicBool>, mut plant_gone: impl FnMut()
     );
     v.io.shutdown();
     if let Some(log) = v.log {
+        log.finish()?;
+    }
+    if let Some(log) = v.truth_log {
         log.finish()?;
     }
     Ok(())

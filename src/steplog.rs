@@ -7,6 +7,11 @@
 //! Rust's shortest round-trip formatting, so a log is a pure function of the flight: the same
 //! at any `--speed`.
 //!
+//! The truth log (`--truth FILE`) is the same machinery with the plant's truth report
+//! ([`crate::link::sim::SimTruth`]): `t` (s), `ix,iy,iz` (the true inertia, kg·m²),
+//! `w2_p,w2_q,w2_r` (the true disturbance w2(t), rad/s², Forward-Left-Up), one row per step
+//! that carried a report ([`TRUTH_HEADER`]).
+//!
 //! The lockstep thread only formats rows into a buffer; full buffers go through a bounded
 //! queue to the writer thread. Nothing is dropped: if the disk falls a whole queue behind, the
 //! lockstep thread waits for it (backpressure) rather than lose rows.
@@ -20,6 +25,8 @@ use std::thread::JoinHandle;
 
 /// The CSV header line.
 pub const HEADER: &str = "t,x,y,z,vx,vy,vz,phi,theta,psi,p,q,r,thrust,tau_p,tau_q,tau_r,p_d,q_d,r_d";
+/// The truth log's header line.
+pub const TRUTH_HEADER: &str = "t,ix,iy,iz,w2_p,w2_q,w2_r";
 /// Bytes formatted before a buffer goes to the writer.
 const CHUNK: usize = 1 << 16;
 /// Buffers in flight, at most (then the lockstep thread waits).
@@ -35,6 +42,15 @@ pub struct StepLog {
 impl StepLog {
     /// Creates `path` and starts its writer thread.
     pub fn create(path: &Path) -> std::io::Result<Self> {
+        Self::open(path, HEADER)
+    }
+
+    /// Creates the truth log `path` ([`TRUTH_HEADER`], rows by [`Self::truth_row`]).
+    pub fn create_truth(path: &Path) -> std::io::Result<Self> {
+        Self::open(path, TRUTH_HEADER)
+    }
+
+    fn open(path: &Path, header: &str) -> std::io::Result<Self> {
         let file = std::fs::File::create(path)?;
         let (tx, rx) = sync_channel::<String>(QUEUE);
         let writer = std::thread::Builder::new().name("step-log".into()).spawn(move || {
@@ -45,7 +61,7 @@ impl StepLog {
             out.flush()
         })?;
         let mut chunk = String::with_capacity(CHUNK + 512);
-        chunk.push_str(HEADER);
+        chunk.push_str(header);
         chunk.push('\n');
         Ok(Self { chunk, tx: Some(tx), writer: Some(writer) })
     }
@@ -60,6 +76,19 @@ impl StepLog {
         }
         let _ = write!(self.chunk, ",{}", o.thrust);
         for v in o.torque.iter().chain(o.rate_command.iter()) {
+            let _ = write!(self.chunk, ",{v}");
+        }
+        self.chunk.push('\n');
+        if self.chunk.len() >= CHUNK {
+            self.hand_over();
+        }
+    }
+
+    /// Appends a row of the plant's truth report.
+    #[allow(clippy::let_underscore_must_use)] // `write!` to a String cannot fail
+    pub fn truth_row(&mut self, truth: &crate::link::sim::SimTruth) {
+        let _ = write!(self.chunk, "{}", truth.time_usec as f64 / 1e6);
+        for v in truth.inertia.iter().chain(truth.disturbance.iter()) {
             let _ = write!(self.chunk, ",{v}");
         }
         self.chunk.push('\n');

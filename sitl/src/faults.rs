@@ -1,4 +1,5 @@
-//! Fault injection: the scenario's `[[faults]]` list.
+//! Fault injection: the scenario's `[[faults]]` list, and the failures injected in flight
+//! (`MAV_CMD_INJECT_FAILURE` relayed by the autopilot, [`Injected`]).
 //!
 //! ```toml
 //! [[faults]]
@@ -16,10 +17,26 @@
 //! Faults act on step boundaries: a fault with `time` T is in force for every step whose start
 //! time t_k satisfies t_k ≥ T (within 1 ns, so that T = k·dt is not lost to rounding). Several
 //! motor faults on one rotor multiply.
+//!
+//! Injected failures ([`Injected::apply`], the units and types of
+//! [`hil::sim_params::supported_failure`]) act from the step boundary at which their request
+//! arrives until a `FAILURE_TYPE_OK` of the same unit: a motor off (0 thrust) or degraded
+//! ([`WRONG_MOTOR_EFFICIENCY`]), no HIL_GPS, the gyro or accelerometer of HIL_SENSOR stuck at
+//! its last value or garbage (white noise of [`GARBAGE_GYRO_SIGMA`], [`GARBAGE_ACCEL_SIGMA`]).
+//! They multiply with the scenario's faults and the `SIM_MOTn_EFF` parameters. The sensor
+//! failures touch HIL_SENSOR only: ODOMETRY and HIL_STATE_QUATERNION stay the truth.
+
+use hil::sim_params::{supported_failure, WRONG_MOTOR_EFFICIENCY};
+use mavlink::dialects::common::{FailureType, FailureUnit};
 
 use plant::scenario::invalid;
 use plant::ScenarioError;
 use serde::{Deserialize, Serialize};
+
+/// σ of a garbage gyro, rad/s per axis.
+pub const GARBAGE_GYRO_SIGMA: f64 = 1.0;
+/// σ of a garbage accelerometer, m/s² per axis.
+pub const GARBAGE_ACCEL_SIGMA: f64 = 10.0;
 
 /// Tolerance on fault times, s.
 const TIME_EPS: f64 = 1e-9;
@@ -102,9 +119,108 @@ pub fn effects_at(faults: &[Fault], t: f64) -> FaultEffects {
     e
 }
 
+/// An injected motor failure.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum MotorFailure {
+    #[default]
+    Ok,
+    /// No thrust.
+    Off,
+    /// [`WRONG_MOTOR_EFFICIENCY`] of the commanded thrust.
+    Wrong,
+}
+
+/// An injected sensor failure.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum SensorFailure {
+    #[default]
+    Ok,
+    /// The last value before the failure, repeated.
+    Stuck,
+    /// White noise instead of the measurement.
+    Garbage,
+}
+
+/// The failures injected in flight.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Injected {
+    pub motors: [MotorFailure; 4],
+    pub gps_off: bool,
+    pub gyro: SensorFailure,
+    pub accel: SensorFailure,
+}
+
+impl Injected {
+    /// Applies one request; false (nothing changed) for what the plant cannot do.
+    pub fn apply(&mut self, unit: FailureUnit, kind: FailureType, instance: u8) -> bool {
+        use FailureType as T;
+        if !supported_failure(unit, kind, instance) {
+            return false;
+        }
+        let sensor = match kind {
+            T::FAILURE_TYPE_STUCK => SensorFailure::Stuck,
+            T::FAILURE_TYPE_GARBAGE => SensorFailure::Garbage,
+            _ => SensorFailure::Ok,
+        };
+        match unit {
+            FailureUnit::FAILURE_UNIT_SYSTEM_MOTOR => {
+                let m = match kind {
+                    T::FAILURE_TYPE_OFF => MotorFailure::Off,
+                    T::FAILURE_TYPE_WRONG => MotorFailure::Wrong,
+                    _ => MotorFailure::Ok,
+                };
+                match instance {
+                    0 => self.motors = [m; 4],
+                    i => self.motors[usize::from(i - 1)] = m,
+                }
+            }
+            FailureUnit::FAILURE_UNIT_SENSOR_GPS => self.gps_off = kind == T::FAILURE_TYPE_OFF,
+            FailureUnit::FAILURE_UNIT_SENSOR_GYRO => self.gyro = sensor,
+            FailureUnit::FAILURE_UNIT_SENSOR_ACCEL => self.accel = sensor,
+            _ => return false,
+        }
+        true
+    }
+
+    /// Thrust multiplier per rotor.
+    pub fn motor_efficiency(&self) -> [f64; 4] {
+        self.motors.map(|m| match m {
+            MotorFailure::Ok => 1.0,
+            MotorFailure::Off => 0.0,
+            MotorFailure::Wrong => WRONG_MOTOR_EFFICIENCY,
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn injected_failures_apply_and_restore() {
+        use FailureType as T;
+        use FailureUnit as U;
+        let mut f = Injected::default();
+        assert!(f.apply(U::FAILURE_UNIT_SYSTEM_MOTOR, T::FAILURE_TYPE_OFF, 1));
+        assert!(f.apply(U::FAILURE_UNIT_SYSTEM_MOTOR, T::FAILURE_TYPE_WRONG, 3));
+        assert_eq!(f.motor_efficiency(), [0.0, 1.0, 0.5, 1.0]);
+        assert!(f.apply(U::FAILURE_UNIT_SYSTEM_MOTOR, T::FAILURE_TYPE_OK, 1));
+        assert_eq!(f.motor_efficiency(), [1.0, 1.0, 0.5, 1.0]);
+        assert!(f.apply(U::FAILURE_UNIT_SYSTEM_MOTOR, T::FAILURE_TYPE_OFF, 0));
+        assert_eq!(f.motor_efficiency(), [0.0; 4]);
+        assert!(f.apply(U::FAILURE_UNIT_SENSOR_GPS, T::FAILURE_TYPE_OFF, 0));
+        assert!(f.gps_off);
+        assert!(f.apply(U::FAILURE_UNIT_SENSOR_GYRO, T::FAILURE_TYPE_STUCK, 0));
+        assert!(f.apply(U::FAILURE_UNIT_SENSOR_ACCEL, T::FAILURE_TYPE_GARBAGE, 1));
+        assert_eq!((f.gyro, f.accel), (SensorFailure::Stuck, SensorFailure::Garbage));
+        let before = f;
+        assert!(!f.apply(U::FAILURE_UNIT_SENSOR_BARO, T::FAILURE_TYPE_OFF, 0));
+        assert!(!f.apply(U::FAILURE_UNIT_SYSTEM_MOTOR, T::FAILURE_TYPE_OFF, 5));
+        assert!(!f.apply(U::FAILURE_UNIT_SENSOR_GYRO, T::FAILURE_TYPE_OFF, 0));
+        assert_eq!(f, before, "an unsupported request changes nothing");
+        assert!(f.apply(U::FAILURE_UNIT_SENSOR_GPS, T::FAILURE_TYPE_OK, 0));
+        assert!(!f.gps_off);
+    }
 
     #[test]
     fn motor_fault_starts_on_its_step_boundary_and_stays() {

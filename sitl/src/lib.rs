@@ -5,8 +5,10 @@
 //! * [`sensors`]: HIL_SENSOR / HIL_GPS / HIL_STATE_QUATERNION / ODOMETRY from the true state,
 //!   expressed in MAVLink's frames by [`ned_truth`];
 //! * [`battery`]: the flight battery's BATTERY_STATUS;
-//! * [`faults`]: motor efficiency and GPS loss; [`scenario`]: the scenario file (the plant's
-//!   sections plus home, sensors and faults);
+//! * [`faults`]: motor efficiency and GPS loss, and the failures injected in flight;
+//!   [`scenario`]: the scenario file (the plant's sections plus home, sensors and faults);
+//! * [`world`]: the `SIM_*` parameters (inertia scale, extra w2, wind and gusts, motor
+//!   efficiency, mass) set by the autopilot's ground stations while flying;
 //! * [`pacing`]: wall-clock pacing at `--speed N`; [`truth_log`]: the ground-truth CSV.
 //!
 //! The wire contract itself (actuator encoding, frames, geodesy, datagram parsing, ports) is
@@ -21,5 +23,6 @@ pub mod scenario;
 pub mod sensors;
 pub mod sim;
 pub mod truth_log;
+pub mod world;
 
 pub use scenario::Scenario;

@@ -24,6 +24,14 @@
 //! 5. Without an answer within `timeout` it resends step k's datagrams byte for byte (they
 //!    are cached) and counts a `resend`. Time never advances without an answer.
 //!
+//! Requests from the autopilot ([`hil::sim_params`]): `PARAM_SET` of a `SIM_*` parameter and
+//! `COMMAND_LONG` `MAV_CMD_INJECT_FAILURE`, addressed to system 1 / component
+//! [`SIM_COMPONENT_ID`], are taken from the peer's datagrams and applied at the next step
+//! boundary, i.e. just before the step whose answer arrives is integrated (the autopilot sends
+//! them in the datagram of that answer). A request in a datagram whose answer is stale (a
+//! duplicate) is dropped with it. Each is answered (PARAM_VALUE with the value in force,
+//! COMMAND_ACK ACCEPTED or UNSUPPORTED) in the next step's datagram and reported on stdout.
+//!
 //! Waiting for the answer: at `--speed max` the server polls its socket for up to
 //! [`MAX_SPEED_SPIN`] before it blocks, so that the autopilot's own short spins find it awake
 //! and neither end pays for a wake-up (`hil::transport`); a paced plant only blocks.
@@ -34,8 +42,11 @@ use crate::truth_log::TruthLog;
 use hil::actuation::{is_wrench, Actuation};
 use hil::datagram::{append, for_each_frame};
 use hil::ports::SIM_COMPONENT_ID;
-use hil::transport::{LockstepSocket, Received, Spin, SpinMode, SPIN_BUDGET};
-use mavlink::dialects::common::MavMessage;
+use hil::sim_params::{describe_failure, failure_of, SimParam, SIM_PARAMS};
+use hil::transport::{LockstepSocket, Received, Spin, SpinMode, MAX_BATCH, SPIN_BUDGET};
+use mavlink::dialects::common::{
+    MavCmd, MavMessage, MavParamType, MavResult, COMMAND_ACK_DATA, COMMAND_LONG_DATA, PARAM_SET_DATA, PARAM_VALUE_DATA,
+};
 use mavlink::MavHeader;
 use nalgebra::Vector4;
 use plant::rotors::ActuatorModel;
@@ -56,8 +67,27 @@ pub const MAX_SPEED_SPIN: Duration = Duration::from_millis(2);
 const _: () = assert!(MAX_SPEED_SPIN.as_nanos() > SPIN_BUDGET.as_nanos());
 /// Largest datagram read (bigger ones are truncated and counted as garbage unless a frame fits).
 const RX_BUFFER: usize = 65_536;
-/// Frames of one step: HIL_GPS, HIL_STATE_QUATERNION, ODOMETRY, BATTERY_STATUS, HIL_SENSOR.
-const STEP_FRAMES: usize = 5;
+
+/// A line on stdout (the plant's event log: injected failures, parameter changes). A closed
+/// stdout must not stop the plant: the line is then lost.
+pub fn say(line: &str) {
+    let mut out = io::stdout().lock();
+    if writeln!(out, "{line}").and_then(|()| out.flush()).is_err() {
+        // Nobody is reading.
+    }
+}
+
+/// A request of the autopilot to the plant (module docs).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Request {
+    Param(PARAM_SET_DATA),
+    Command(COMMAND_LONG_DATA),
+}
+
+/// True for a frame addressed to the plant itself.
+fn for_plant(system: u8, component: u8) -> bool {
+    u32::from(system) == SYSTEM_ID && component == SIM_COMPONENT_ID
+}
 
 /// A line on stderr. A closed or failing stderr must not stop the plant (`eprintln!` would
 /// panic): the line is then lost.
@@ -149,34 +179,34 @@ impl fmt::Display for Counters {
 #[derive(Debug, Default)]
 struct StepDatagrams {
     bytes: Vec<u8>,
-    ends: [usize; STEP_FRAMES],
-    count: usize,
+    ends: Vec<usize>,
     sequence: u8,
 }
 
 impl StepDatagrams {
     fn clear(&mut self) {
         self.bytes.clear();
-        self.count = 0;
+        self.ends.clear();
     }
 
     fn push(&mut self, msg: &MavMessage) {
         let header = MavHeader { system_id: SYSTEM_ID, component_id: SIM_COMPONENT_ID, sequence: self.sequence };
         self.sequence = self.sequence.wrapping_add(1);
         append(&mut self.bytes, header, msg);
-        self.ends[self.count] = self.bytes.len();
-        self.count += 1;
+        self.ends.push(self.bytes.len());
     }
 
     /// The datagrams, in send order.
-    fn slices(&self) -> ([&[u8]; STEP_FRAMES], usize) {
-        let mut out: [&[u8]; STEP_FRAMES] = [&[]; STEP_FRAMES];
+    fn slices(&self) -> Vec<&[u8]> {
         let mut start = 0;
-        for (i, &end) in self.ends[..self.count].iter().enumerate() {
-            out[i] = &self.bytes[start..end];
-            start = end;
-        }
-        (out, self.count)
+        self.ends
+            .iter()
+            .map(|&end| {
+                let s = &self.bytes[start..end];
+                start = end;
+                s
+            })
+            .collect()
     }
 }
 
@@ -184,8 +214,11 @@ impl StepDatagrams {
 #[derive(Debug, Default)]
 struct Classified {
     answer: Option<Actuation>,
+    /// A HIL_ACTUATOR_CONTROLS of another step came with it (its requests are dropped).
+    stale_answer: bool,
     wrench: bool,
     new_peer: bool,
+    requests: Vec<Request>,
 }
 
 /// The plant's input for what the autopilot commands: disarmed is zero rotor commands (which
@@ -214,6 +247,9 @@ pub struct LockstepServer {
     rx: Vec<u8>,
     log: Option<TruthLog<Box<dyn Write + Send>>>,
     warned_wrench: bool,
+    /// Requests waiting for the next step boundary, and the answers for the next step.
+    requests: Vec<Request>,
+    replies: Vec<MavMessage>,
 }
 
 impl LockstepServer {
@@ -233,6 +269,8 @@ impl LockstepServer {
             rx: vec![0; RX_BUFFER],
             log: None,
             warned_wrench: false,
+            requests: Vec::new(),
+            replies: Vec::new(),
         })
     }
 
@@ -283,6 +321,7 @@ impl LockstepServer {
             self.pacer.wait_for(t);
             self.send_step();
             let Some((input, resent)) = self.await_answer(stop)? else { return Ok(()) };
+            self.apply_requests();
             self.sim.advance(input);
             self.counters.steps += 1;
             self.log_row()?;
@@ -325,7 +364,86 @@ impl LockstepServer {
         if let Some(battery) = m.battery {
             self.tx.push(&MavMessage::BATTERY_STATUS(battery));
         }
+        for reply in self.replies.drain(..) {
+            self.tx.push(&reply);
+        }
+        self.tx.push(&MavMessage::DEBUG_FLOAT_ARRAY(m.truth));
         self.tx.push(&MavMessage::HIL_SENSOR(m.sensor));
+    }
+
+    /// Applies the autopilot's requests at this step boundary and queues their answers.
+    fn apply_requests(&mut self) {
+        let t = self.sim.time();
+        for request in std::mem::take(&mut self.requests) {
+            let reply = match request {
+                Request::Param(p) => self.set_param(&p, t),
+                Request::Command(c) => Some(self.command(&c, t)),
+            };
+            self.replies.extend(reply);
+        }
+    }
+
+    /// A `SIM_*` PARAM_SET: PARAM_VALUE with the value in force; nothing for an unknown name
+    /// (no value to echo: the autopilot's wait runs out and it says so).
+    fn set_param(&mut self, p: &PARAM_SET_DATA, t: f64) -> Option<MavMessage> {
+        let name = p.param_id.to_str().unwrap_or("").trim_end_matches('\0').to_string();
+        let Some(param) = SimParam::from_name(&name) else {
+            say(&format!("sitl: t={t:.3} s: unknown parameter {name} ignored"));
+            return None;
+        };
+        let before = self.sim.world().get(param);
+        let value = match self.sim.set_param(param, f64::from(p.param_value)) {
+            Ok(v) if v != before => {
+                say(&format!("sitl: t={t:.3} s: {name} = {v} (was {before})"));
+                v
+            }
+            Ok(v) => v,
+            Err(old) => {
+                say(&format!("sitl: t={t:.3} s: {name} = {} refused (out of range), stays {old}", p.param_value));
+                old
+            }
+        };
+        Some(MavMessage::PARAM_VALUE(PARAM_VALUE_DATA {
+            param_value: value as f32,
+            param_count: SIM_PARAMS.len() as u16,
+            param_index: param as u16,
+            param_id: p.param_id,
+            param_type: MavParamType::MAV_PARAM_TYPE_REAL32,
+        }))
+    }
+
+    /// A COMMAND_LONG to the plant: MAV_CMD_INJECT_FAILURE, or UNSUPPORTED.
+    fn command(&mut self, c: &COMMAND_LONG_DATA, t: f64) -> MavMessage {
+        let failure = (c.command == MavCmd::MAV_CMD_INJECT_FAILURE).then(|| failure_of(c.param1, c.param2)).flatten();
+        let instance = if c.param3.is_finite() && (0.0..=f32::from(u8::MAX)).contains(&c.param3) {
+            Some(c.param3 as u8)
+        } else {
+            None
+        };
+        let result = match (failure, instance) {
+            (Some((unit, kind)), Some(i)) => {
+                let what = describe_failure(unit, kind, i);
+                if self.sim.inject(unit, kind, i) {
+                    say(&format!("sitl: t={t:.3} s: failure injected: {what}"));
+                    MavResult::MAV_RESULT_ACCEPTED
+                } else {
+                    say(&format!("sitl: t={t:.3} s: failure {what} not supported"));
+                    MavResult::MAV_RESULT_UNSUPPORTED
+                }
+            }
+            _ => {
+                say(&format!("sitl: t={t:.3} s: command {:?} not supported", c.command));
+                MavResult::MAV_RESULT_UNSUPPORTED
+            }
+        };
+        MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
+            command: c.command,
+            result,
+            progress: 0,
+            result_param2: 0,
+            target_system: SYSTEM_ID as u8,
+            target_component: 1,
+        })
     }
 
     /// Sends the cached datagrams of the current step to the peer, in one system call where
@@ -334,8 +452,8 @@ impl LockstepServer {
     fn send_step(&mut self) {
         let Some(peer) = self.peer else { return };
         let sent = if self.cfg.split {
-            let (slices, n) = self.tx.slices();
-            self.socket.send_batch(&slices[..n], peer)
+            let slices = self.tx.slices();
+            slices.chunks(MAX_BATCH).try_for_each(|batch| self.socket.send_batch(batch, peer))
         } else {
             self.socket.send_to(&self.tx.bytes, peer).map(|_| ())
         };
@@ -363,7 +481,10 @@ impl LockstepServer {
                 continue;
             }
             let Some((n, src)) = self.receive(deadline - now)? else { continue };
-            let r = self.classify(n, src, time_usec);
+            let mut r = self.classify(n, src, time_usec);
+            if !r.stale_answer {
+                self.requests.append(&mut r.requests);
+            }
             if r.new_peer {
                 // A restarted autopilot: give it the current step now, without catching up.
                 self.pacer.reanchor(self.sim.time());
@@ -425,7 +546,16 @@ impl LockstepServer {
                     r.answer = Some(Actuation::decode(&c));
                     r.wrench = is_wrench(&c);
                 }
-                MavMessage::HIL_ACTUATOR_CONTROLS(_) => counters.stale += 1,
+                MavMessage::HIL_ACTUATOR_CONTROLS(_) => {
+                    counters.stale += 1;
+                    r.stale_answer = true;
+                }
+                MavMessage::PARAM_SET(p) if for_plant(p.target_system, p.target_component) => {
+                    r.requests.push(Request::Param(p));
+                }
+                MavMessage::COMMAND_LONG(c) if for_plant(c.target_system, c.target_component) => {
+                    r.requests.push(Request::Command(c));
+                }
                 _ => counters.other += 1,
             }
         };
@@ -476,8 +606,8 @@ mod tests {
         let mut d = StepDatagrams::default();
         d.push(&MavMessage::HEARTBEAT(HEARTBEAT_DATA::default()));
         d.push(&MavMessage::HEARTBEAT(HEARTBEAT_DATA::default()));
-        let (parts, n) = d.slices();
-        assert_eq!(n, 2);
+        let parts = d.slices();
+        assert_eq!(parts.len(), 2);
         assert_eq!(parts[0].len() + parts[1].len(), d.bytes.len());
         let tally = for_each_frame(parts[1], |h, _| assert_eq!(h.sequence, 1), |_| {});
         assert_eq!(tally.messages, 1);

@@ -5,18 +5,31 @@
 //! substeps, n = ⌈dt_lockstep / scenario.dt⌉, with the actuator input held. Faults are
 //! evaluated at t_k and held for the step. The battery ([`plant::battery`]) draws the power of
 //! the rotor thrusts at t_k for the whole step; once it is empty the rotors get nothing.
+//!
+//! Between steps the link may change the world ([`Simulation::set_param`], the `SIM_*`
+//! parameters of [`crate::world`]) and inject failures ([`Simulation::inject`],
+//! [`crate::faults::Injected`]); both take effect for the step about to be integrated. Every
+//! step's messages carry the truth report (true inertia and w2(t), [`hil::sim_params`]).
 
 use crate::battery::{battery_status, BATTERY_RATE_HZ};
-use crate::faults::{effects_at, Fault, FaultEffects};
+use crate::faults::{
+    effects_at, Fault, FaultEffects, Injected, SensorFailure, GARBAGE_ACCEL_SIGMA, GARBAGE_GYRO_SIGMA,
+};
 use crate::ned_truth::NedTruth;
 use crate::scenario::Scenario;
 use crate::sensors::SensorSuite;
+use crate::world::World;
+use hil::sim_params::{truth_message, SimParam};
 use mavlink::dialects::common::{
-    BATTERY_STATUS_DATA, HIL_GPS_DATA, HIL_SENSOR_DATA, HIL_STATE_QUATERNION_DATA, ODOMETRY_DATA,
+    FailureType, FailureUnit, BATTERY_STATUS_DATA, DEBUG_FLOAT_ARRAY_DATA, HIL_GPS_DATA, HIL_SENSOR_DATA,
+    HIL_STATE_QUATERNION_DATA, ODOMETRY_DATA,
 };
 use nalgebra::{Vector3, Vector4};
 use plant::battery::Battery;
 use plant::{ActuatorInput, Plant, PlantState};
+use rand::rngs::SmallRng;
+use rand::{Rng, SeedableRng};
+use rand_distr::StandardNormal;
 
 /// A lockstep rate that does not give an integer number of microseconds per step.
 #[derive(Debug, thiserror::Error, PartialEq, Eq)]
@@ -39,8 +52,13 @@ pub struct StepMessages {
     pub state: HIL_STATE_QUATERNION_DATA,
     pub odometry: ODOMETRY_DATA,
     pub battery: Option<BATTERY_STATUS_DATA>,
+    /// The truth report: inertia and w2(t) at t_k.
+    pub truth: DEBUG_FLOAT_ARRAY_DATA,
     pub sensor: HIL_SENSOR_DATA,
 }
+
+/// Noise stream of garbage sensors (beside the sensors' own, [`crate::sensors::STREAM_BARO`]).
+pub const STREAM_GARBAGE: u64 = 5;
 
 /// Plant, sensors and faults advanced in lockstep.
 #[derive(Clone, Debug)]
@@ -49,7 +67,17 @@ pub struct Simulation {
     sensors: SensorSuite,
     faults: Vec<Fault>,
     effects: FaultEffects,
+    /// Failures injected in flight.
+    injected: Injected,
+    /// The `SIM_*` parameters.
+    world: World,
+    /// The scenario's wind, and the air's velocity in force (scenario's plus the world's).
+    base_wind: Vector3<f64>,
     wind: Vector3<f64>,
+    /// Noise of garbage sensors; the gyro and accelerometer values a stuck sensor repeats.
+    garbage: SmallRng,
+    stuck_gyro: Option<[f32; 3]>,
+    stuck_accel: Option<[f32; 3]>,
     dt_us: u64,
     substeps: u32,
     step: u64,
@@ -75,7 +103,13 @@ impl Simulation {
             sensors,
             faults: scenario.faults.clone(),
             effects: FaultEffects::default(),
+            injected: Injected::default(),
+            world: World::default(),
+            base_wind: Vector3::from(p.wind),
             wind: Vector3::from(p.wind),
+            garbage: SmallRng::seed_from_u64(p.seed.wrapping_add(STREAM_GARBAGE.wrapping_mul(0x9E37_79B9_7F4A_7C15))),
+            stuck_gyro: None,
+            stuck_accel: None,
             dt_us,
             substeps,
             step: 0,
@@ -126,9 +160,98 @@ impl Simulation {
         &self.battery
     }
 
-    /// The fault effects in force during the current step.
+    /// The scenario's fault effects in force during the current step.
     pub fn fault_effects(&self) -> &FaultEffects {
         &self.effects
+    }
+
+    /// The failures injected in flight.
+    pub fn injected(&self) -> &Injected {
+        &self.injected
+    }
+
+    /// The `SIM_*` parameters in force.
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    /// Sets a `SIM_*` parameter for the step about to be integrated: `Ok(new)`, or `Err(old)`
+    /// for a value out of its range.
+    pub fn set_param(&mut self, p: SimParam, v: f64) -> Result<f64, f64> {
+        let before = self.world;
+        let result = self.world.set(p, v);
+        if self.world != before {
+            self.apply_world(&before);
+        }
+        result
+    }
+
+    /// Hands the world's values to the plant (only what changed since `before`).
+    fn apply_world(&mut self, before: &World) {
+        let world = self.world;
+        if world.inertia_scale() != before.inertia_scale() {
+            self.plant.set_inertia_scale(world.inertia_scale());
+        }
+        if world.extra_disturbance(0.0) != before.extra_disturbance(0.0) {
+            // A new ω keeps w2 continuous at t_k.
+            let t = self.time();
+            let offset = self
+                .plant
+                .extra_disturbance()
+                .map_or(0.0, |d| d.offset() + (d.omega() - world.get(SimParam::W2Freq)) * t);
+            self.plant.set_extra_disturbance(world.extra_disturbance(offset));
+        }
+        if world.mass_scale() != before.mass_scale() {
+            self.plant.set_mass_scale(world.mass_scale());
+        }
+        self.update_wind();
+        self.apply_faults();
+    }
+
+    fn update_wind(&mut self) {
+        self.wind = self.base_wind + self.world.wind_at(self.time());
+        self.plant.set_wind(self.wind);
+    }
+
+    /// Injects a failure from the step about to be integrated on; false (nothing changed)
+    /// for one the plant cannot do.
+    pub fn inject(&mut self, unit: FailureUnit, kind: FailureType, instance: u8) -> bool {
+        let done = self.injected.apply(unit, kind, instance);
+        if done {
+            if self.injected.gyro != SensorFailure::Stuck {
+                self.stuck_gyro = None;
+            }
+            if self.injected.accel != SensorFailure::Stuck {
+                self.stuck_accel = None;
+            }
+            self.apply_faults();
+        }
+        done
+    }
+
+    /// The injected sensor failures applied to a HIL_SENSOR sample.
+    fn corrupt(&mut self, m: &mut HIL_SENSOR_DATA) {
+        let mut noise = |sigma: f64| -> f32 { (sigma * self.garbage.sample::<f64, _>(StandardNormal)) as f32 };
+        match self.injected.gyro {
+            SensorFailure::Ok => {}
+            SensorFailure::Stuck => {
+                [m.xgyro, m.ygyro, m.zgyro] = *self.stuck_gyro.get_or_insert([m.xgyro, m.ygyro, m.zgyro]);
+            }
+            SensorFailure::Garbage => {
+                [m.xgyro, m.ygyro, m.zgyro] =
+                    [noise(GARBAGE_GYRO_SIGMA), noise(GARBAGE_GYRO_SIGMA), noise(GARBAGE_GYRO_SIGMA)];
+            }
+        }
+        match self.injected.accel {
+            SensorFailure::Ok => {}
+            SensorFailure::Stuck => {
+                [m.xacc, m.yacc, m.zacc] = *self.stuck_accel.get_or_insert([m.xacc, m.yacc, m.zacc]);
+            }
+            SensorFailure::Garbage => {
+                [m.xacc, m.yacc, m.zacc] =
+                    [noise(GARBAGE_ACCEL_SIGMA), noise(GARBAGE_ACCEL_SIGMA), noise(GARBAGE_ACCEL_SIGMA)];
+            }
+        }
     }
 
     /// The truth at t_k in NED/FRD. The acceleration is the plant's dη̇1/dt at t_k with the
@@ -147,12 +270,16 @@ impl Simulation {
     pub fn messages(&mut self) -> StepMessages {
         let t_us = self.time_usec();
         let truth = self.truth();
+        let mut sensor = self.sensors.hil_sensor(t_us, &truth);
+        self.corrupt(&mut sensor);
+        let (inertia, w2) = (self.plant.inertia(), self.plant.disturbance(self.time()));
         StepMessages {
             gps: if self.gps_due() { Some(self.sensors.hil_gps(t_us, &truth)) } else { None },
             state: self.sensors.hil_state_quaternion(t_us, &truth),
             odometry: self.sensors.odometry(t_us, &truth),
             battery: if self.battery_due() { Some(battery_status(&self.battery)) } else { None },
-            sensor: self.sensors.hil_sensor(t_us, &truth),
+            truth: truth_message(t_us, inertia.into(), w2.into()),
+            sensor,
         }
     }
 
@@ -169,7 +296,7 @@ impl Simulation {
         let slot = (self.time_usec() as f64 * self.gps_period_slots + 1e-9).floor() as u64;
         let due = self.last_gps_slot != Some(slot);
         self.last_gps_slot = Some(slot);
-        due && !self.effects.gps_lost
+        due && !self.effects.gps_lost && !self.injected.gps_off
     }
 
     /// Integrates from t_k to t_{k+1} with `input` held, then moves to step k+1. The battery
@@ -193,12 +320,21 @@ impl Simulation {
         self.apply_faults();
     }
 
+    /// The step boundary's faults: the scenario's, times the world's motor efficiencies and
+    /// the injected failures; and the gusts of a turbulent world.
     fn apply_faults(&mut self) {
-        if self.faults.is_empty() {
-            return;
+        if !self.faults.is_empty() {
+            self.effects = effects_at(&self.faults, self.time());
         }
-        self.effects = effects_at(&self.faults, self.time());
-        self.plant.set_motor_efficiency(Vector4::from(self.effects.motor_efficiency));
+        let (world, injected) = (self.world.motor_efficiency(), self.injected.motor_efficiency());
+        let mut e = self.effects.motor_efficiency;
+        for i in 0..4 {
+            e[i] *= world[i] * injected[i];
+        }
+        self.plant.set_motor_efficiency(Vector4::from(e));
+        if self.world.gusty() {
+            self.update_wind();
+        }
     }
 }
 
@@ -272,6 +408,61 @@ mod tests {
         assert_eq!(sim.plant().motor_efficiency(), &Vector4::repeat(1.0));
         sim.advance(ActuatorInput::Motors(Vector4::zeros()));
         assert_eq!(sim.plant().motor_efficiency(), &Vector4::new(1.0, 1.0, 1.0, 0.0));
+    }
+
+    #[test]
+    fn sim_parameters_reach_the_plant_and_the_truth_report() {
+        let mut sim = Simulation::new(&scenario(), PlantState::default(), 1000).unwrap();
+        let (i, w) = hil::sim_params::parse_truth(&sim.messages().truth).unwrap();
+        assert_eq!((i, w), ([0.16f32 as f64, 0.16f32 as f64, 0.32f32 as f64], [0.0; 3]));
+        assert_eq!(sim.set_param(SimParam::InertiaScaleY, 1.5), Ok(1.5));
+        assert_eq!(sim.set_param(SimParam::InertiaScaleY, 7.0), Err(1.5));
+        assert_eq!(sim.set_param(SimParam::W2Scale, 1.0), Ok(1.0));
+        sim.advance(ActuatorInput::Motors(Vector4::zeros()));
+        let (i, w) = hil::sim_params::parse_truth(&sim.messages().truth).unwrap();
+        assert_eq!(i[1], 0.24f32 as f64);
+        assert_eq!(w[1], (0.4 * 0.001f64.cos()) as f32 as f64);
+        assert_eq!(sim.set_param(SimParam::Motor3Efficiency, 0.25), Ok(0.25));
+        assert_eq!(sim.plant().motor_efficiency(), &Vector4::new(1.0, 1.0, 0.25, 1.0));
+    }
+
+    #[test]
+    fn injected_failures_act_on_the_next_step() {
+        use FailureType as T;
+        use FailureUnit as U;
+        let mut s = scenario();
+        s.sensors.noise = true;
+        let mut sim = Simulation::new(&s, PlantState::default(), 1000).unwrap();
+        assert!(sim.messages().gps.is_some());
+        assert!(sim.inject(U::FAILURE_UNIT_SYSTEM_MOTOR, T::FAILURE_TYPE_OFF, 1));
+        assert!(sim.inject(U::FAILURE_UNIT_SENSOR_GPS, T::FAILURE_TYPE_OFF, 0));
+        assert!(sim.inject(U::FAILURE_UNIT_SENSOR_GYRO, T::FAILURE_TYPE_STUCK, 0));
+        assert!(sim.inject(U::FAILURE_UNIT_SENSOR_ACCEL, T::FAILURE_TYPE_GARBAGE, 0));
+        assert!(!sim.inject(U::FAILURE_UNIT_SENSOR_BARO, T::FAILURE_TYPE_OFF, 0));
+        assert_eq!(sim.plant().motor_efficiency(), &Vector4::new(0.0, 1.0, 1.0, 1.0));
+        let mut gyros = vec![];
+        let mut gps = 0;
+        for _ in 0..300 {
+            let m = sim.messages();
+            gps += usize::from(m.gps.is_some());
+            gyros.push([m.sensor.xgyro, m.sensor.ygyro, m.sensor.zgyro]);
+            assert!(m.sensor.zacc.abs() < 100.0);
+            sim.advance(ActuatorInput::Motors(Vector4::zeros()));
+        }
+        assert_eq!(gps, 0, "no HIL_GPS while the GPS is off");
+        assert!(gyros.windows(2).all(|w| w[0] == w[1]), "a stuck gyro repeats itself");
+        let m = sim.messages();
+        assert!(m.sensor.zacc.abs() > 0.0 && (m.sensor.zacc + 9.8).abs() > 1e-3, "garbage, not gravity");
+        assert!(sim.inject(U::FAILURE_UNIT_SYSTEM_MOTOR, T::FAILURE_TYPE_OK, 1));
+        assert!(sim.inject(U::FAILURE_UNIT_SENSOR_GPS, T::FAILURE_TYPE_OK, 0));
+        assert_eq!(sim.plant().motor_efficiency(), &Vector4::repeat(1.0));
+        sim.advance(ActuatorInput::Motors(Vector4::zeros()));
+        let gps_back = (0..100).any(|_| {
+            let due = sim.messages().gps.is_some();
+            sim.advance(ActuatorInput::Motors(Vector4::zeros()));
+            due
+        });
+        assert!(gps_back);
     }
 
     #[test]

@@ -27,14 +27,23 @@
 //!
 //! Until the plant talks, and whenever it falls silent, a HEARTBEAT goes to it every second
 //! of wall time: PX4 sends one first so that the simulator knows where to send.
+//!
+//! Requests to the plant (PARAM_SET of the `SIM_*` parameters, MAV_CMD_INJECT_FAILURE,
+//! [`hil::sim_params`]) queued with [`SimLink::queue`] travel in the datagram of the next
+//! answer, so the plant applies them at that step boundary; they are part of the cached
+//! answer, so a resent step gets them again byte for byte. The plant's replies (COMMAND_ACK,
+//! PARAM_VALUE) and its truth report of a new step are kept for [`SimLink::take_replies`]
+//! and [`SimLink::truth`]; those of a repeated or stale step were seen before and are dropped.
 
 use crate::estimator::StateEstimator;
 use crate::flight::battery::BatteryReading;
-use hil::datagram::{encode_into, for_each_frame};
+use hil::datagram::{append, encode_into, for_each_frame};
+use hil::sim_params::parse_truth;
 use hil::transport::{LockstepSocket, Received, Spin, SpinMode, Waker};
 use hil::Actuation;
 use mavlink::dialects::common::{
-    MavAutopilot, MavMessage, MavModeFlag, MavState, MavType, BATTERY_STATUS_DATA, HEARTBEAT_DATA, HIL_SENSOR_DATA,
+    MavAutopilot, MavMessage, MavModeFlag, MavState, MavType, BATTERY_STATUS_DATA, COMMAND_ACK_DATA, HEARTBEAT_DATA,
+    HIL_SENSOR_DATA, PARAM_VALUE_DATA,
 };
 use mavlink::MavHeader;
 use std::net::SocketAddr;
@@ -53,6 +62,29 @@ const HEARTBEAT_EVERY: Duration = Duration::from_secs(1);
 const FAST_STEP: Duration = Duration::from_micros(200);
 /// Largest datagram read.
 const RX_BUFFER: usize = 4096;
+
+/// The plant's own account of the uncertainties at a step (its truth report,
+/// [`hil::sim_params::truth_message`]), for logs and plots.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SimTruth {
+    /// The step's `time_usec`.
+    pub time_usec: u64,
+    /// The true inertia diagonal (Ix, Iy, Iz), kg·m².
+    pub inertia: [f64; 3],
+    /// The true disturbance w2(t) of eq (4), rad/s², body frame Forward-Left-Up.
+    pub disturbance: [f64; 3],
+}
+
+/// A reply of the plant to one of our requests.
+#[derive(Clone, Debug, PartialEq)]
+pub enum PlantReply {
+    Ack(COMMAND_ACK_DATA),
+    Param(PARAM_VALUE_DATA),
+}
+
+/// A HIL_GPS older than this (simulated time) means the plant's GPS is off, µs: five periods
+/// of a 10 Hz receiver.
+pub const GPS_STALE_US: u64 = 500_000;
 
 /// What one poll of the link produced.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -139,6 +171,13 @@ pub struct SimLink {
     sensor: Option<HIL_SENSOR_DATA>,
     /// The last BATTERY_STATUS not yet taken.
     battery: Option<BATTERY_STATUS_DATA>,
+    /// Requests for the plant, sent with the next answer.
+    outgoing: Vec<MavMessage>,
+    /// The plant's replies not yet taken, and its last truth report.
+    replies: Vec<PlantReply>,
+    truth: Option<SimTruth>,
+    /// `time_usec` of the last HIL_GPS.
+    last_gps_usec: Option<u64>,
     /// The plant was silent for [`LOST_AFTER`]: the next step may be a restart.
     new_session: bool,
     last_rx: Option<Instant>,
@@ -165,6 +204,10 @@ impl SimLink {
             answered: None,
             sensor: None,
             battery: None,
+            outgoing: Vec::new(),
+            replies: Vec::new(),
+            truth: None,
+            last_gps_usec: None,
             new_session: true,
             last_rx: None,
             last_heartbeat: None,
@@ -253,15 +296,30 @@ impl SimLink {
         let answered = self.answered.as_ref().map(|(t, _)| *t);
         let fresh = |t: u64| answered.is_none_or(|a| t > a);
         let (mut sensor, mut battery, mut stale_messages) = (None, None, 0u64);
+        let (mut replies, mut truth, mut gps) = (Vec::new(), None, None);
         let tally = for_each_frame(
             &self.rx[..n],
             |_, msg| match msg {
                 MavMessage::HIL_SENSOR(s) if s.id == 0 => sensor = Some(s),
                 MavMessage::BATTERY_STATUS(b) => battery = Some(b),
+                MavMessage::COMMAND_ACK(a) => replies.push(PlantReply::Ack(a)),
+                MavMessage::PARAM_VALUE(p) => replies.push(PlantReply::Param(p)),
+                MavMessage::DEBUG_FLOAT_ARRAY(ref d) if fresh(d.time_usec) => {
+                    truth = parse_truth(d).map(|(inertia, disturbance)| SimTruth {
+                        time_usec: d.time_usec,
+                        inertia,
+                        disturbance,
+                    });
+                }
                 MavMessage::HIL_STATE_QUATERNION(ref m) if !fresh(m.time_usec) => stale_messages += 1,
                 MavMessage::ODOMETRY(ref m) if !fresh(m.time_usec) => stale_messages += 1,
                 MavMessage::HIL_GPS(ref m) if !fresh(m.time_usec) => stale_messages += 1,
-                other => estimator.observe(other),
+                other => {
+                    if let MavMessage::HIL_GPS(g) = &other {
+                        gps = Some(g.time_usec);
+                    }
+                    estimator.observe(other);
+                }
             },
             |_| {},
         );
@@ -271,12 +329,18 @@ impl SimLink {
         }
         let regained = std::mem::take(&mut self.lost);
         let pending = if regained { SimEvent::LinkRegained } else { SimEvent::Idle };
+        if gps.is_some() {
+            self.last_gps_usec = gps;
+        }
         let Some(s) = sensor else {
-            // Split datagrams: each message stands alone, judged by its own time.
+            // Split datagrams: each message stands alone, judged by its own time (a reply has
+            // none: one alone in its datagram is taken as it comes).
             self.counters.stale += stale_messages;
             if battery.is_some() {
                 self.battery = battery;
             }
+            self.replies.append(&mut replies);
+            self.truth = truth.or(self.truth);
             return pending;
         };
         match self.classify(s.time_usec) {
@@ -285,6 +349,8 @@ impl SimLink {
                 if battery.is_some() {
                     self.battery = battery;
                 }
+                self.replies.append(&mut replies);
+                self.truth = truth.or(self.truth);
                 let time_usec = s.time_usec;
                 self.sensor = Some(s);
                 self.measure_interval(received_at);
@@ -307,6 +373,8 @@ impl SimLink {
                 self.new_session = false;
                 self.counters.resets += 1;
                 self.answered = None;
+                (self.truth, self.last_gps_usec) = (None, None);
+                self.replies.clear();
                 SimEvent::Reset { time_usec: s.time_usec }
             }
         }
@@ -332,9 +400,28 @@ impl SimLink {
         self.last_step = Some(received_at);
     }
 
-    /// Answers step `time_usec`.
+    /// Queues a request for the plant: it goes out with the next answer.
+    pub fn queue(&mut self, msg: MavMessage) {
+        self.outgoing.push(msg);
+    }
+
+    /// Answers step `time_usec`, with the queued requests in the same datagram.
     pub fn answer(&mut self, time_usec: u64, actuation: &Actuation) {
-        self.send(&MavMessage::HIL_ACTUATOR_CONTROLS(actuation.encode(time_usec)));
+        let msg = MavMessage::HIL_ACTUATOR_CONTROLS(actuation.encode(time_usec));
+        if self.outgoing.is_empty() {
+            self.send(&msg);
+        } else {
+            let mut h = MavHeader { system_id: 1, component_id: 1, sequence: self.sequence };
+            encode_into(&mut self.tx, h, &msg);
+            for request in self.outgoing.drain(..) {
+                h.sequence = h.sequence.wrapping_add(1);
+                append(&mut self.tx, h, &request);
+            }
+            self.sequence = h.sequence.wrapping_add(1);
+            if self.socket.send(&self.tx).is_err() {
+                self.counters.send_errors += 1;
+            }
+        }
         self.counters.steps += 1;
         let mut cached = self.answered.take().map(|(_, v)| v).unwrap_or_default();
         cached.clear();
@@ -345,6 +432,27 @@ impl SimLink {
     /// The plant's last BATTERY_STATUS since the last call, if one arrived.
     pub fn take_battery(&mut self) -> Option<BATTERY_STATUS_DATA> {
         self.battery.take()
+    }
+
+    /// The plant's replies to our requests since the last call.
+    pub fn take_replies(&mut self) -> Vec<PlantReply> {
+        std::mem::take(&mut self.replies)
+    }
+
+    /// True when the plant has replies waiting.
+    pub fn has_replies(&self) -> bool {
+        !self.replies.is_empty()
+    }
+
+    /// The plant's last truth report (inertia and w2), if it sends one.
+    pub fn truth(&self) -> Option<SimTruth> {
+        self.truth
+    }
+
+    /// False once the plant's HIL_GPS has been silent for [`GPS_STALE_US`] of simulated time
+    /// at step `time_usec` (a GPS failure); true before any HIL_GPS (a plant without GPS).
+    pub fn gps_fix(&self, time_usec: u64) -> bool {
+        self.last_gps_usec.is_none_or(|t| time_usec.saturating_sub(t) < GPS_STALE_US)
     }
 
     /// The plant's last HIL_SENSOR sample (id 0), if one arrived.

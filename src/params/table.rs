@@ -182,4 +182,20 @@ parameters! {
     AC_GUARD_ERR: Real32, 2.0, 0.1, 100.0, "rad/s", "Guard: rate-tracking error max|nu - nu2d| that counts as lost tracking";
     AC_GUARD_ERR_T: Real32, 2.0, 0.0, 60.0, "s", "Guard: how long the tracking error may stay above AC_GUARD_ERR";
     AC_GUARD_BND_T: Real32, 1.0, 0.0, 60.0, "s", "Guard: how long an adaptive estimate may stay at its bound";
+    // Failure injection (PX4's gate) and the plant's own parameters (SIM_*, ArduPilot-style),
+    // forwarded to the plant over the HIL link (`hil::sim_params`, `link::ground::plant`).
+    SYS_FAILURE_EN: Int32, 0.0, 0.0, 1.0, "", "MAV_CMD_INJECT_FAILURE: 0 refused (DENIED), 1 relayed to the simulator";
+    SIM_I_SCALE_X: Real32, 1.0, 0.25, 4.0, "", "Simulator: factor on the true inertia Ix (times the scenario's schedule)";
+    SIM_I_SCALE_Y: Real32, 1.0, 0.25, 4.0, "", "Simulator: factor on the true inertia Iy";
+    SIM_I_SCALE_Z: Real32, 1.0, 0.25, 4.0, "", "Simulator: factor on the true inertia Iz";
+    SIM_W2_SCALE: Real32, 0.0, 0.0, 10.0, "", "Simulator: the paper's w2 shape (0.1 sin, 0.4 cos, 0.2 sin) times this, added to the scenario's";
+    SIM_W2_FREQ: Real32, 1.0, 0.0, 100.0, "rad/s", "Simulator: angular frequency of that added w2";
+    SIM_WIND_SPD: Real32, 0.0, 0.0, 30.0, "m/s", "Simulator: steady wind added to the scenario's";
+    SIM_WIND_DIR: Real32, 0.0, 0.0, 360.0, "deg", "Simulator: direction the wind comes from (clockwise from north)";
+    SIM_WIND_TURB: Real32, 0.0, 0.0, 10.0, "m/s", "Simulator: gusts of about this speed (deterministic, zero-mean)";
+    SIM_MOT1_EFF: Real32, 1.0, 0.0, 1.0, "", "Simulator: thrust factor of motor 1 (front right)";
+    SIM_MOT2_EFF: Real32, 1.0, 0.0, 1.0, "", "Simulator: thrust factor of motor 2 (rear left)";
+    SIM_MOT3_EFF: Real32, 1.0, 0.0, 1.0, "", "Simulator: thrust factor of motor 3 (front left)";
+    SIM_MOT4_EFF: Real32, 1.0, 0.0, 1.0, "", "Simulator: thrust factor of motor 4 (rear right)";
+    SIM_MASS_SCALE: Real32, 1.0, 0.5, 2.0, "", "Simulator: factor on the true mass (a payload picked up or dropped)";
 }

@@ -22,6 +22,8 @@
 //! * [`datagram`]: every UDP datagram parsed on its own, MAVLink 1 and 2 accepted, with the
 //!   framing and its fast checksum in [`codec`];
 //! * [`ports`]: the port and identity arithmetic of instances;
+//! * [`sim_params`]: the plant's `SIM_*` parameters, failure injection and truth report, carried
+//!   in the step datagrams;
 //! * [`transport`]: the lockstep socket tricks both ends use (the idle strategy that waits for
 //!   the peer, batched sends, CPU pinning).
 
@@ -31,6 +33,7 @@ pub mod datagram;
 pub mod frames;
 pub mod geo;
 pub mod ports;
+pub mod sim_params;
 pub mod transport;
 
 pub use actuation::Actuation;

@@ -30,6 +30,12 @@ impl Default for Disturbance {
 impl Disturbance {
     /// Precomputes the phase rotation so that each evaluation costs one `sin_cos`.
     pub fn compile(&self) -> CompiledDisturbance {
+        self.compile_with_offset(0.0)
+    }
+
+    /// [`Self::compile`] with `offset` added to ωt: w2(t) = A sin(ωt + offset + φ). A caller
+    /// that changes ω at time t0 keeps w2 continuous with offset' = offset + (ω − ω')·t0.
+    pub fn compile_with_offset(&self, offset: f64) -> CompiledDisturbance {
         let mut c = [0.0; 3];
         let mut s = [0.0; 3];
         for i in 0..3 {
@@ -37,7 +43,7 @@ impl Disturbance {
             c[i] = self.scale * self.amplitude[i] * cp;
             s[i] = self.scale * self.amplitude[i] * sp;
         }
-        CompiledDisturbance { omega: self.frequency, cos_part: c.into(), sin_part: s.into() }
+        CompiledDisturbance { omega: self.frequency, offset, cos_part: c.into(), sin_part: s.into() }
     }
 
     /// The bound δ of Assumption 2 / Remark 2.1: ½|w̄2 − w̲2| = scale·|a| per axis.
@@ -46,10 +52,11 @@ impl Disturbance {
     }
 }
 
-/// w2(t) = A cos φ sin ωt + A sin φ cos ωt, ready to evaluate.
+/// w2(t) = A cos φ sin(ωt + offset) + A sin φ cos(ωt + offset), ready to evaluate.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CompiledDisturbance {
     omega: f64,
+    offset: f64,
     cos_part: Vector3<f64>,
     sin_part: Vector3<f64>,
 }
@@ -57,8 +64,20 @@ pub struct CompiledDisturbance {
 impl CompiledDisturbance {
     #[inline]
     pub fn at(&self, t: f64) -> Vector3<f64> {
-        let (s, c) = (self.omega * t).sin_cos();
+        let (s, c) = (self.omega * t + self.offset).sin_cos();
         self.cos_part * s + self.sin_part * c
+    }
+}
+
+impl CompiledDisturbance {
+    /// ω, rad/s.
+    pub fn omega(&self) -> f64 {
+        self.omega
+    }
+
+    /// The phase offset added to ωt, rad.
+    pub fn offset(&self) -> f64 {
+        self.offset
     }
 }
 
@@ -74,6 +93,17 @@ mod tests {
             let expect = Vector3::new(0.1 * f64::sin(t), 0.4 * f64::cos(t), 0.2 * f64::sin(t));
             assert_relative_eq!(w.at(t), expect, epsilon = 1e-15);
         }
+    }
+
+    #[test]
+    fn an_offset_keeps_w2_continuous_across_a_change_of_frequency() {
+        let d = Disturbance::default();
+        let before = d.compile();
+        let t0 = 2.5;
+        let faster = Disturbance { frequency: 3.0, ..d };
+        let after = faster.compile_with_offset(before.offset() + (before.omega() - 3.0) * t0);
+        assert_relative_eq!(after.at(t0), before.at(t0), epsilon = 1e-12);
+        assert!((after.at(t0 + 0.3) - before.at(t0 + 0.3)).norm() > 1e-3);
     }
 
     #[test]

@@ -30,7 +30,16 @@ pub struct Plant {
     /// (first step index, weights) for each inertia regime, in order.
     regimes: Vec<(u64, Vector3<f64>, AttitudeWeights)>,
     regime: usize,
+    /// Factor per axis on the scheduled inertia (the plant's `SIM_I_SCALE_*`); 1 = as scheduled.
+    inertia_scale: Vector3<f64>,
+    /// The inertia and weights in force: the regime's inertia times `inertia_scale`.
+    current: (Vector3<f64>, AttitudeWeights),
     disturbance: CompiledDisturbance,
+    /// A disturbance added to the scenario's (the plant's `SIM_W2_*`), if any.
+    extra_disturbance: Option<CompiledDisturbance>,
+    /// The scenario's mass and drag, before any mass change.
+    base_mass: f64,
+    base_drag: f64,
     actuator: Actuator,
     /// Thrust multiplier per rotor (motor faults); 1 = healthy.
     motor_efficiency: Vector4<f64>,
@@ -52,7 +61,7 @@ impl Plant {
                 let k = (time / dt - 1e-9).ceil().max(0.0) as u64;
                 (k, inertia, AttitudeWeights::from_inertia(&inertia))
             })
-            .collect();
+            .collect::<Vec<_>>();
         let mut plant = Self {
             body: RigidBody {
                 mass: v.mass,
@@ -60,9 +69,14 @@ impl Plant {
                 drag_per_mass: v.drag / v.mass,
                 wind: Vector3::from(scenario.wind),
             },
+            current: (regimes[0].1, regimes[0].2),
             regimes,
             regime: 0,
+            inertia_scale: Vector3::repeat(1.0),
             disturbance: scenario.disturbance.compile(),
+            extra_disturbance: None,
+            base_mass: v.mass,
+            base_drag: v.drag,
             actuator: scenario.actuator,
             motor_efficiency: Vector4::repeat(1.0),
             ground: scenario.ground,
@@ -135,18 +149,64 @@ impl Plant {
 
     /// The attitude weights w1, w3 in force during the current step.
     pub fn weights(&self) -> &AttitudeWeights {
-        &self.regimes[self.regime].2
+        &self.current.1
     }
 
-    /// The true inertia (Ix, Iy, Iz) in force during the current step.
+    /// The true inertia (Ix, Iy, Iz) in force during the current step: the scheduled one times
+    /// the inertia scale.
     pub fn inertia(&self) -> Vector3<f64> {
-        self.regimes[self.regime].1
+        self.current.0
     }
 
-    /// The disturbance w2(t), rad/s².
+    /// Scales the scheduled inertia per axis from the next step on (the schedule keeps
+    /// switching underneath: a switch to 1.5 I under a scale of 2 gives 3 I).
+    pub fn set_inertia_scale(&mut self, scale: Vector3<f64>) {
+        self.inertia_scale = scale;
+        self.refresh_inertia();
+    }
+
+    pub fn inertia_scale(&self) -> &Vector3<f64> {
+        &self.inertia_scale
+    }
+
+    fn refresh_inertia(&mut self) {
+        let (_, scheduled, weights) = self.regimes[self.regime];
+        self.current = if self.inertia_scale == Vector3::repeat(1.0) {
+            (scheduled, weights)
+        } else {
+            let i = scheduled.component_mul(&self.inertia_scale);
+            (i, AttitudeWeights::from_inertia(&i))
+        };
+    }
+
+    /// The disturbance w2(t), rad/s²: the scenario's plus the extra one, if any.
     #[inline]
     pub fn disturbance(&self, t: f64) -> Vector3<f64> {
-        self.disturbance.at(t)
+        match &self.extra_disturbance {
+            Some(extra) => self.disturbance.at(t) + extra.at(t),
+            None => self.disturbance.at(t),
+        }
+    }
+
+    /// A disturbance added to the scenario's (`None`: only the scenario's).
+    pub fn set_extra_disturbance(&mut self, extra: Option<CompiledDisturbance>) {
+        self.extra_disturbance = extra;
+    }
+
+    pub fn extra_disturbance(&self) -> Option<&CompiledDisturbance> {
+        self.extra_disturbance.as_ref()
+    }
+
+    /// The air's velocity (inertial frame, m/s) from the next step on.
+    pub fn set_wind(&mut self, wind: Vector3<f64>) {
+        self.body.wind = wind;
+    }
+
+    /// The mass as a factor of the scenario's (a payload picked up or dropped), from the next
+    /// step on; the drag coefficient k_t stays.
+    pub fn set_mass_scale(&mut self, scale: f64) {
+        self.body.mass = self.base_mass * scale;
+        self.body.drag_per_mass = self.base_drag / self.body.mass;
     }
 
     /// The right-hand side dx/dt at time `t` with the current step's regime.
@@ -159,7 +219,7 @@ impl Plant {
     /// in-process harness shares it with the controller: one `sin_cos` per angle per stage).
     #[inline]
     pub fn rhs_with_trig(&self, t: f64, x: &PlantState, trig: &EulerTrig, input: &ActuatorInput) -> PlantState {
-        let w2 = self.disturbance.at(t);
+        let w2 = self.disturbance(t);
         match (self.actuator.model, input) {
             (ActuatorModel::Ideal, ActuatorInput::Wrench { thrust, torque }) => {
                 self.body.derivative(x, trig, self.weights(), &w2, *thrust, torque)
@@ -204,8 +264,12 @@ impl Plant {
     }
 
     fn update_regime(&mut self) {
+        let before = self.regime;
         while self.regime + 1 < self.regimes.len() && self.regimes[self.regime + 1].0 <= self.step {
             self.regime += 1;
+        }
+        if self.regime != before {
+            self.refresh_inertia();
         }
     }
 
@@ -301,6 +365,42 @@ mod tests {
         }
         let t = p.state().rotor_thrust / s.actuator.rotors.max_thrust;
         assert_relative_eq!(t, Vector4::new(0.5, 0.25, 0.5, 0.5), epsilon = 1e-9);
+    }
+
+    #[test]
+    fn the_inertia_scale_multiplies_the_schedule_and_one_changes_nothing() {
+        let s = Scenario::default();
+        let mut p = Plant::new(&s, PlantState::default(), 1e-3);
+        let w = *p.weights();
+        p.set_inertia_scale(Vector3::repeat(1.0));
+        assert_eq!(*p.weights(), w);
+        p.set_inertia_scale(Vector3::new(1.5, 1.0, 2.0));
+        assert_relative_eq!(p.inertia(), Vector3::new(0.24, 0.16, 0.64), epsilon = 1e-15);
+        assert_relative_eq!(p.weights().w3, Vector3::new(1.0 / 0.24, 6.25, 1.0 / 0.64), epsilon = 1e-12);
+        let zero = ActuatorInput::Wrench { thrust: 0.0, torque: Vector3::zeros() };
+        for _ in 0..4000 {
+            p.step(&zero);
+        }
+        // The schedule's 1.5x switch at 4 s lands under the scale.
+        assert_relative_eq!(p.inertia(), Vector3::new(0.36, 0.24, 0.96), epsilon = 1e-15);
+    }
+
+    #[test]
+    fn mass_wind_and_extra_disturbance_reach_the_right_hand_side() {
+        let mut s = Scenario { ground: false, ..Default::default() };
+        s.disturbance.scale = 0.0;
+        let mut p = Plant::new(&s, PlantState::default(), 1e-3);
+        let u = ActuatorInput::Wrench { thrust: 2.4 * 9.8, torque: Vector3::zeros() };
+        assert_relative_eq!(p.rhs(0.0, p.state(), &u).velocity, Vector3::zeros(), epsilon = 1e-12);
+        p.set_mass_scale(2.0);
+        assert_relative_eq!(p.rhs(0.0, p.state(), &u).velocity.z, -4.9, epsilon = 1e-12);
+        p.set_mass_scale(1.0);
+        p.set_wind(Vector3::new(2.0, 0.0, 0.0));
+        assert_relative_eq!(p.rhs(0.0, p.state(), &u).velocity.x, 2.0 * 0.95 / 2.4, epsilon = 1e-12);
+        let extra = crate::disturbance::Disturbance { scale: 1.5, ..Default::default() }.compile();
+        p.set_extra_disturbance(Some(extra));
+        assert_relative_eq!(p.disturbance(0.0), Vector3::new(0.0, 0.6, 0.0), epsilon = 1e-15);
+        assert_relative_eq!(p.rhs(0.0, p.state(), &u).rates, Vector3::new(0.0, 0.6, 0.0), epsilon = 1e-15);
     }
 
     #[test]

@@ -176,6 +176,7 @@ fn dispatch(ctx: &mut Ctx, cmd: &Command) -> Ack {
         C::MAV_CMD_MISSION_START => mission_start(ctx, p),
         C::MAV_CMD_DO_SET_MISSION_CURRENT => set_mission_current(ctx, p),
         C::MAV_CMD_DO_PAUSE_CONTINUE => pause_continue(ctx, p),
+        C::MAV_CMD_INJECT_FAILURE => return inject_failure(ctx, p),
         other => unsupported(ctx, other),
     })
 }
@@ -436,6 +437,36 @@ pub fn pause_continue(ctx: &mut Ctx, p: &[f32; 7]) -> MavResult {
         }
     };
     ctx.run(&Action::PauseContinue(resume))
+}
+
+/// MAV_CMD_INJECT_FAILURE: param1 the FAILURE_UNIT, param2 the FAILURE_TYPE, param3 the
+/// instance (0 or NaN: all; motors 1..4 in PX4's quad-X order). Refused (DENIED) unless
+/// `SYS_FAILURE_EN` is 1, as PX4 does; a unit or type the dialect does not know is
+/// UNSUPPORTED. Everything else goes to the simulator, whose answer is the ack
+/// ([`super::plant`]).
+pub fn inject_failure(ctx: &mut Ctx, p: &[f32; 7]) -> Ack {
+    if ctx.pilot.params().get(Param::SYS_FAILURE_EN) != 1.0 {
+        ctx.refuse("Failure injection disabled (SYS_FAILURE_EN 0)");
+        return Ack::Now(MavResult::MAV_RESULT_DENIED);
+    }
+    let Some((unit, kind)) = hil::sim_params::failure_of(p[0], p[1]) else {
+        ctx.refuse(&format!("INJECT_FAILURE: unknown unit {} or type {}", p[0], p[1]));
+        return Ack::Now(MavResult::MAV_RESULT_UNSUPPORTED);
+    };
+    let instance = if p[2].is_nan() { 0.0 } else { p[2] };
+    if !(instance.fract() == 0.0 && (0.0..=f32::from(u8::MAX)).contains(&instance)) {
+        ctx.refuse(&format!("INJECT_FAILURE: instance {} is not a whole number 0..255", p[2]));
+        return Ack::Now(MavResult::MAV_RESULT_DENIED);
+    }
+    let request = super::plant::FailureRequest {
+        ack: ctx.pending(),
+        unit,
+        kind,
+        instance: instance as u8,
+        asked_at: ctx.gs.clock,
+    };
+    ctx.gs.plant.request_failure(request);
+    Ack::Later
 }
 
 /// Any other command: UNSUPPORTED.

@@ -9,6 +9,8 @@
 //! * [`signing`]: MAVLink 2 signing (the key, the check of every frame, SETUP_SIGNING);
 //! * [`mission`], [`sticks`]: the mission protocol and manual control;
 //! * [`authority`]: SYSID_ENFORCE, who may command (checked before any handler);
+//! * [`plant`]: the simulator's `SIM_*` parameters and MAV_CMD_INJECT_FAILURE, relayed over the
+//!   HIL link (the acknowledgement waits for the plant's, within a bounded number of steps);
 //! * [`refusals`]: where a refusal's STATUSTEXT goes (the client that asked, rate-limited);
 //! * telemetry builders live in [`crate::link::telemetry`].
 //!
@@ -32,6 +34,7 @@ pub mod mission;
 pub mod modes;
 pub mod outbox;
 pub mod params;
+pub mod plant;
 pub mod refusals;
 pub mod services;
 pub mod setpoints;
@@ -88,6 +91,11 @@ pub struct GroundStation {
     due: Vec<u32>,
     /// Refusal texts per client, rate-limited.
     pub refusal_texts: refusals::RefusalTexts,
+    /// The relay of the simulator's parameters and failures.
+    pub plant: plant::PlantBridge,
+    /// False while the plant's GPS is silent (set by the shell after each step): GPS_RAW_INT
+    /// then reports no fix.
+    pub gps_fix: bool,
 }
 
 /// The sender of a request: where to answer and whom to address.
@@ -119,6 +127,8 @@ impl GroundStation {
             clock: std::time::Duration::ZERO,
             due: Vec::new(),
             refusal_texts: refusals::RefusalTexts::default(),
+            plant: plant::PlantBridge::default(),
+            gps_fix: true,
         }
     }
 
@@ -136,6 +146,7 @@ impl GroundStation {
             personality: self.personality,
             sensors: self.sensors.as_ref(),
             unix_start_usec: self.unix_start_usec,
+            gps_fix: self.gps_fix,
         }
     }
 
@@ -233,8 +244,23 @@ impl GroundStation {
         if mission::busy(self) {
             mission::tick(self, &mut out);
         }
+        if self.plant.busy() {
+            self.plant.tick(since_start, &mut out);
+        }
         out.broadcast_refusals();
         out
+    }
+
+    /// Before answering a lockstep step: the plant's `replies` in, the requests for the
+    /// step's answer appended to `requests` ([`plant`]).
+    pub fn plant_step(
+        &mut self,
+        pilot: &Pilot,
+        replies: Vec<crate::link::sim::PlantReply>,
+        requests: &mut Vec<MavMessage>,
+        out: &mut Outbox,
+    ) {
+        self.plant.step(pilot.params(), replies, requests, out);
     }
 
     /// After a lockstep step: what the flight layer reported (mission progress, failsafes).

@@ -1754,3 +1754,73 @@ fn telemetry_at_time_zero_broadcasts_every_default_stream_that_has_something_to_
 }
 
 mod limits;
+
+// ---------------------------------------------------------------------------------------------
+// Failure injection and the simulator's parameters (relayed to the plant, `plant`)
+// ---------------------------------------------------------------------------------------------
+
+/// MAV_CMD_INJECT_FAILURE's parameters: unit, type, instance.
+fn failure_params(unit: f32, kind: f32, instance: f32) -> [f32; 7] {
+    [unit, kind, instance, 0.0, 0.0, 0.0, 0.0]
+}
+
+/// What the bridge sends the plant at the next step.
+fn plant_requests(rig: &mut Rig) -> (Vec<MavMessage>, Outbox) {
+    let (mut requests, mut out) = (Vec::new(), Outbox::default());
+    rig.gs.plant_step(&rig.pilot, vec![], &mut requests, &mut out);
+    (requests, out)
+}
+
+#[test]
+fn inject_failure_is_denied_unless_sys_failure_en_and_then_waits_for_the_plant() {
+    const MOTOR: f32 = 101.0;
+    const OFF: f32 = 1.0;
+    for personality in BOTH {
+        let mut rig = Rig::flying(personality);
+        let _ = plant_requests(&mut rig);
+        let out = rig.long(MavCmd::MAV_CMD_INJECT_FAILURE, failure_params(MOTOR, OFF, 1.0));
+        assert_eq!(ack(&out, MavCmd::MAV_CMD_INJECT_FAILURE), MavResult::MAV_RESULT_DENIED);
+        assert!(refusal(&out).contains("SYS_FAILURE_EN"));
+        assert!(plant_requests(&mut rig).0.is_empty(), "nothing reaches the plant");
+        rig.set(Param::SYS_FAILURE_EN, 1.0, MavParamType::MAV_PARAM_TYPE_REAL32);
+        let (requests, _) = plant_requests(&mut rig);
+        assert!(requests.is_empty(), "SYS_FAILURE_EN is the autopilot's, not the plant's");
+        // A unit the dialect does not know, a bad instance: answered at once.
+        let out = rig.long(MavCmd::MAV_CMD_INJECT_FAILURE, failure_params(55.0, OFF, 0.0));
+        assert_eq!(ack(&out, MavCmd::MAV_CMD_INJECT_FAILURE), MavResult::MAV_RESULT_UNSUPPORTED);
+        let out = rig.long(MavCmd::MAV_CMD_INJECT_FAILURE, failure_params(MOTOR, OFF, 1.5));
+        assert_eq!(ack(&out, MavCmd::MAV_CMD_INJECT_FAILURE), MavResult::MAV_RESULT_DENIED);
+        // A good one: no ack yet, a COMMAND_LONG to the plant's component at the next step.
+        let out = rig.long(MavCmd::MAV_CMD_INJECT_FAILURE, failure_params(MOTOR, OFF, f32::NAN));
+        assert!(acks(&out).is_empty(), "the ack waits for the plant: {:?}", out.frames);
+        let (requests, _) = plant_requests(&mut rig);
+        let [MavMessage::COMMAND_LONG(c)] = &requests[..] else { panic!("{requests:?}") };
+        assert_eq!((c.command, c.param1, c.param2, c.param3), (MavCmd::MAV_CMD_INJECT_FAILURE, MOTOR, OFF, 0.0));
+        assert_eq!((c.target_system, c.target_component), (1, hil::ports::SIM_COMPONENT_ID));
+        let answer = crate::link::sim::PlantReply::Ack(COMMAND_ACK_DATA {
+            command: MavCmd::MAV_CMD_INJECT_FAILURE,
+            result: MavResult::MAV_RESULT_ACCEPTED,
+            ..Default::default()
+        });
+        let (mut requests, mut out) = (Vec::new(), Outbox::default());
+        rig.gs.plant_step(&rig.pilot, vec![answer], &mut requests, &mut out);
+        assert_eq!(ack(&out, MavCmd::MAV_CMD_INJECT_FAILURE), MavResult::MAV_RESULT_ACCEPTED);
+        assert_eq!(texts(&out), vec!["Failure injected: all motors off".to_string()]);
+    }
+}
+
+#[test]
+fn a_sim_parameter_set_in_flight_goes_to_the_plant_and_a_bad_one_keeps_the_old_value() {
+    let mut rig = Rig::flying(Personality::Px4);
+    let (requests, _) = plant_requests(&mut rig);
+    assert_eq!(requests.len(), hil::sim_params::SIM_PARAMS.len(), "all of them at the first step");
+    let out = rig.set(Param::SIM_I_SCALE_Y, 1.5, MavParamType::MAV_PARAM_TYPE_REAL32);
+    assert_value(&echo(&out), Personality::Px4, Param::SIM_I_SCALE_Y, 1.5);
+    let (requests, _) = plant_requests(&mut rig);
+    let [MavMessage::PARAM_SET(p)] = &requests[..] else { panic!("{requests:?}") };
+    assert_eq!((params::id_of(&p.param_id).as_str(), p.param_value), ("SIM_I_SCALE_Y", 1.5));
+    let out = rig.set(Param::SIM_I_SCALE_Y, 9.0, MavParamType::MAV_PARAM_TYPE_REAL32);
+    assert_value(&echo(&out), Personality::Px4, Param::SIM_I_SCALE_Y, 1.5);
+    assert!(refusal(&out).contains("SIM_I_SCALE_Y"));
+    assert!(plant_requests(&mut rig).0.is_empty());
+}

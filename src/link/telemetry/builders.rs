@@ -47,6 +47,8 @@ pub struct View<'a> {
     pub sensors: Option<&'a HIL_SENSOR_DATA>,
     /// Unix time at simulated time 0, µs: SYSTEM_TIME is this plus simulated time.
     pub unix_start_usec: u64,
+    /// False while the plant's GPS is silent (GPS_RAW_INT: no fix).
+    pub gps_fix: bool,
 }
 
 impl View<'_> {
@@ -259,8 +261,8 @@ fn gps_raw_int(v: &View) -> Option<MavMessage> {
         epv: 40,
         vel: (ground_speed * 100.0) as u16,
         cog: (vel.y.atan2(vel.x).to_degrees().rem_euclid(360.0) * 100.0) as u16 % 36000,
-        fix_type: GpsFixType::GPS_FIX_TYPE_3D_FIX,
-        satellites_visible: 12,
+        fix_type: if v.gps_fix { GpsFixType::GPS_FIX_TYPE_3D_FIX } else { GpsFixType::GPS_FIX_TYPE_NO_FIX },
+        satellites_visible: if v.gps_fix { 12 } else { 0 },
         ..Default::default()
     }))
 }
