@@ -107,7 +107,7 @@ fn time_advances_by_exactly_dt_per_answered_step_and_messages_come_in_order() {
         let gps_due = k % 100 == 0;
         assert_eq!(step.gps.is_some(), gps_due, "step {k}");
         assert_eq!(step.battery.is_some(), gps_due, "step {k}");
-        let expect: &[u32] = if gps_due { &[113, 115, 331, 147, 107] } else { &[115, 331, 107] };
+        let expect: &[u32] = if gps_due { &[113, 115, 331, 147, 350, 107] } else { &[115, 331, 350, 107] };
         assert_eq!(step.order, expect);
         ap.answer_motors(step.time_usec(), [HOVER; 4], false);
     }
@@ -411,4 +411,74 @@ fn messages_other_than_controls_are_counted_and_ignored() {
     assert_eq!(ap.recv_step().time_usec(), DT_US);
     let (c, _, _) = run.finish();
     assert_eq!((c.steps, c.other), (1, 3));
+}
+
+/// A PARAM_SET and an injected failure in the datagram of a step's answer: applied before that
+/// step is integrated, answered in the next step; the same requests in a duplicated (stale)
+/// answer are dropped with it.
+#[test]
+fn requests_in_an_answer_act_at_that_step_and_are_answered_in_the_next() {
+    use mavlink::dialects::common::{MavCmd, MavParamType, MavResult, COMMAND_LONG_DATA, PARAM_SET_DATA};
+    let run = Running::start(&quiet(Scenario::sitl_default()), PATIENT);
+    let mut ap = FakeAutopilot::new(run.addr);
+    ap.heartbeat(false);
+    let first = ap.recv_step();
+    let (inertia, _) = hil::sim_params::parse_truth(first.truth.as_ref().unwrap()).unwrap();
+    assert_eq!(inertia[1], 0.16f32 as f64);
+    let set = MavMessage::PARAM_SET(PARAM_SET_DATA {
+        param_value: 1.5,
+        target_system: 1,
+        target_component: hil::ports::SIM_COMPONENT_ID,
+        param_id: "SIM_I_SCALE_Y".into(),
+        param_type: MavParamType::MAV_PARAM_TYPE_REAL32,
+    });
+    let bad = MavMessage::PARAM_SET(PARAM_SET_DATA {
+        param_value: 99.0,
+        target_system: 1,
+        target_component: hil::ports::SIM_COMPONENT_ID,
+        param_id: "SIM_MASS_SCALE".into(),
+        param_type: MavParamType::MAV_PARAM_TYPE_REAL32,
+    });
+    let inject = |unit: f32, instance: f32| {
+        MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+            param1: unit,
+            param2: 1.0,
+            param3: instance,
+            command: MavCmd::MAV_CMD_INJECT_FAILURE,
+            target_system: 1,
+            target_component: hil::ports::SIM_COMPONENT_ID,
+            ..Default::default()
+        })
+    };
+    // Motor 1 off, the baro off (unsupported).
+    let requests = [set, bad, inject(101.0, 1.0), inject(3.0, 0.0)];
+    ap.answer_with(first.time_usec(), [HOVER; 4], &requests);
+    // The same datagram again, as a network duplicate: stale, its requests dropped.
+    ap.answer_with(first.time_usec(), [HOVER; 4], &requests[..1]);
+    let second = ap.recv_step();
+    let (inertia, _) = hil::sim_params::parse_truth(second.truth.as_ref().unwrap()).unwrap();
+    assert_eq!(inertia[1], 0.24f32 as f64, "the new inertia is in force from the step of the request");
+    let acks: Vec<_> = second
+        .replies
+        .iter()
+        .filter_map(|m| match m {
+            MavMessage::COMMAND_ACK(a) => Some(a.result),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(acks, vec![MavResult::MAV_RESULT_ACCEPTED, MavResult::MAV_RESULT_UNSUPPORTED]);
+    let values: Vec<_> = second
+        .replies
+        .iter()
+        .filter_map(|m| match m {
+            MavMessage::PARAM_VALUE(v) => Some((v.param_id.to_str().unwrap().to_string(), v.param_value)),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(values, vec![("SIM_I_SCALE_Y".to_string(), 1.5), ("SIM_MASS_SCALE".to_string(), 1.0)]);
+    ap.answer_motors(second.time_usec(), [HOVER; 4], false);
+    let third = ap.recv_step();
+    assert!(third.replies.is_empty(), "the duplicate's request was dropped");
+    let (c, _, _) = run.finish();
+    assert_eq!(c.stale, 1);
 }

@@ -20,6 +20,10 @@ pub struct Step {
     pub odometry: Option<ODOMETRY_DATA>,
     pub battery: Option<BATTERY_STATUS_DATA>,
     pub sensor: HIL_SENSOR_DATA,
+    /// The truth report (DEBUG_FLOAT_ARRAY SIM_TRUTH).
+    pub truth: Option<DEBUG_FLOAT_ARRAY_DATA>,
+    /// Answers to the autopilot's requests (COMMAND_ACK, PARAM_VALUE).
+    pub replies: Vec<MavMessage>,
     /// Message ids in arrival order.
     pub order: Vec<u32>,
 }
@@ -111,6 +115,16 @@ impl FakeAutopilot {
         self.send(&Self::controls(time_usec, LOCKSTEP, ARMED, c), v1);
     }
 
+    /// Answers step `time_usec` with armed motor commands `c` and `requests` in the same
+    /// datagram, as the autopilot sends its requests to the plant.
+    pub fn answer_with(&mut self, time_usec: u64, c: [f32; 4], requests: &[MavMessage]) {
+        let mut b = self.encode(&Self::controls(time_usec, LOCKSTEP, ARMED, c), false);
+        for r in requests {
+            b.extend(self.encode(r, false));
+        }
+        self.send_raw(&b);
+    }
+
     /// Answers step `time_usec` in wrench mode: thrust (N), FRD torque (N·m).
     pub fn answer_wrench(&mut self, time_usec: u64, thrust: f32, torque_frd: [f32; 3]) {
         let m =
@@ -123,6 +137,7 @@ impl FakeAutopilot {
         let mut buf = [0u8; 2048];
         let (mut datagrams, mut order) = (Vec::new(), Vec::new());
         let (mut gps, mut state, mut odometry, mut battery) = (None, None, None, None);
+        let (mut truth, mut replies) = (None, Vec::new());
         loop {
             let (n, _) = self.sock.recv_from(&mut buf).ok()?;
             datagrams.push(buf[..n].to_vec());
@@ -135,8 +150,10 @@ impl FakeAutopilot {
                     MavMessage::HIL_STATE_QUATERNION(m) => state = Some(m),
                     MavMessage::ODOMETRY(m) => odometry = Some(m),
                     MavMessage::BATTERY_STATUS(m) => battery = Some(m),
+                    MavMessage::DEBUG_FLOAT_ARRAY(m) => truth = Some(m),
+                    m @ (MavMessage::COMMAND_ACK(_) | MavMessage::PARAM_VALUE(_)) => replies.push(m),
                     MavMessage::HIL_SENSOR(sensor) => {
-                        return Some(Step { datagrams, gps, state, odometry, battery, sensor, order })
+                        return Some(Step { datagrams, gps, state, odometry, battery, sensor, truth, replies, order })
                     }
                     other => panic!("unexpected message {other:?}"),
                 }
