@@ -34,6 +34,9 @@
 //! answer, so a resent step gets them again byte for byte. The plant's replies (COMMAND_ACK,
 //! PARAM_VALUE) and its truth report of a new step are kept for [`SimLink::take_replies`]
 //! and [`SimLink::truth`]; those of a repeated or stale step were seen before and are dropped.
+//! With `--split-datagrams` a reply travels alone, without a time to judge it by: it is taken
+//! as it comes, so a network duplicate of it is taken twice (a duplicated COMMAND_ACK would
+//! then answer the next failure request still waiting, if one was sent in the very next step).
 
 use crate::estimator::StateEstimator;
 use crate::flight::battery::BatteryReading;
