@@ -50,6 +50,10 @@ struct VehicleArgs {
     /// --params-save].
     #[arg(long, value_name = "DIR")]
     log_dir: Option<PathBuf>,
+    /// CSV of the plant's truth report at every step: t, true inertia ix,iy,iz (kg m^2),
+    /// disturbance w2_p,w2_q,w2_r (rad/s^2, FLU).
+    #[arg(long, value_name = "FILE")]
+    truth: Option<PathBuf>,
     /// Stop after this much simulated time (s).
     #[arg(long, value_name = "S")]
     max_time: Option<f64>,
@@ -252,6 +256,7 @@ fn run_options(v: &VehicleArgs, plant: std::net::SocketAddr) -> anyhow::Result<r
         log: v.log.clone(),
         log_dir: v.log_dir.clone().unwrap_or_else(|| params_dir.to_path_buf()),
         sim_args: String::new(),
+        truth_log: v.truth.clone(),
         max_time: v.max_time,
         personality: Personality::parse(&v.personality)
             .ok_or_else(|| anyhow::anyhow!("--personality {}: use px4 or ardupilot", v.personality))?,

@@ -58,6 +58,8 @@ pub struct RunOptions {
     pub log_dir: PathBuf,
     /// How the plant was started (scenario, seed, extra arguments), for the flight log.
     pub sim_args: String,
+    /// CSV of the plant's truth report (inertia, w2) at every step ([`crate::steplog`]).
+    pub truth_log: Option<PathBuf>,
     /// Stop after this much simulated time.
     pub max_time: Option<f64>,
     pub personality: Personality,
@@ -253,6 +255,9 @@ struct Vehicle {
     ground: GroundStation,
     log: Option<StepLog>,
     flight_log: FlightLog,
+    truth_log: Option<StepLog>,
+    /// Scratch: the requests for the plant that go with a step's answer.
+    requests: Vec<mavlink::dialects::common::MavMessage>,
     pending: Pending,
     span: Span,
     sim_time_usec: u64,
@@ -270,12 +275,21 @@ impl Vehicle {
             Some(m) => self.pilot.step(time_usec, &m),
             None => Actuation::Off,
         };
+        let mut out = Outbox::default();
+        self.ground.plant_step(&self.pilot, self.sim.take_replies(), &mut self.requests, &mut out);
+        self.requests.drain(..).for_each(|r| self.sim.queue(r));
         self.sim.answer(time_usec, &cmd);
         if let (Some(log), Some(m)) = (self.log.as_mut(), self.pilot.last_measurement) {
             log.row(time_usec, &m, &self.pilot.last_output.unwrap_or_default());
         }
+        if let (Some(log), Some(truth)) = (self.truth_log.as_mut(), self.sim.truth()) {
+            log.truth_row(&truth);
+        }
+        self.ground.gps_fix = self.sim.gps_fix(time_usec);
         self.flight_log.step(time_usec, &self.pilot, &cmd);
-        let mut out = Outbox::default();
+        if let Some(truth) = self.sim.truth().filter(|t| t.time_usec == time_usec) {
+            self.flight_log.truth(time_usec, &truth);
+        }
         self.ground.sensors = self.sim.sensor().cloned();
         self.ground.telemetry_due(&self.pilot, time_usec, &mut out);
         self.ground.after_step(&mut self.pilot, &mut out);
@@ -376,6 +390,9 @@ impl Vehicle {
         self.event(MavSeverity::MAV_SEVERITY_WARNING, "Simulator restarted, resuming", &log);
         self.pilot.simulator_reset();
         self.estimator.reset();
+        let mut out = Outbox::default();
+        self.ground.plant.reconnected(&mut out);
+        self.pending.add(out, true, &mut self.flight_log);
         self.ground.telemetry.rebase();
         self.sim_time_usec = 0;
     }
@@ -424,6 +441,7 @@ impl Vehicle {
         let links = io.as_ref().map_or_else(|| "none (a replay)".to_string(), |io| io.endpoints.join(", "));
         say(&format!("autopilot: simulator {} (from {}), GCS links {links}", opts.plant, sim.local_addr()?));
         let log = opts.log.as_deref().map(StepLog::create).transpose()?;
+        let truth_log = opts.truth_log.as_deref().map(StepLog::create_truth).transpose()?;
         let files = PlanFiles { dir: opts.plans_dir.clone(), instance: opts.instance };
         let plans = files.load().map_err(|e| anyhow::anyhow!("stored plan {e} (fix or delete the file)"))?;
         for kind in mission::TYPES {
@@ -444,6 +462,8 @@ impl Vehicle {
             pilot: Pilot::new(opts.params.clone(), opts.plan.clone()),
             ground: GroundStation::new(opts.personality, opts.home, opts.params_file.clone()),
             log,
+            truth_log,
+            requests: Vec::new(),
             flight_log: FlightLog::new(LogConfig {
                 log_dir: opts.log_dir.clone(),
                 home: opts.home,
@@ -531,6 +551,9 @@ pub fn run(mut opts: RunOptions, stop: Arc<AtomicBool>, mut plant_gone: impl FnM
         tracing::warn!("autopilot: replay ended with {left} journal inputs not yet due (the log runs longer)");
     }
     if let Some(log) = v.log {
+        log.finish()?;
+    }
+    if let Some(log) = v.truth_log {
         log.finish()?;
     }
     Ok(())

@@ -185,6 +185,8 @@ pub struct FlightLog {
     inner: Schedule,
     outer: Schedule,
     status: Schedule,
+    /// `sim_truth`, at the rate-loop topics' rate.
+    truth_schedule: Schedule,
     next_sync: u64,
     /// The parameters as last logged, and the pilot's generation of them.
     params: ParamStore,
@@ -227,6 +229,7 @@ impl FlightLog {
             inner: Schedule::default(),
             outer: Schedule::default(),
             status: Schedule::default(),
+            truth_schedule: Schedule::default(),
             next_sync: 0,
             params: ParamStore::default(),
             params_generation: u64::MAX,
@@ -311,6 +314,16 @@ impl FlightLog {
         }
     }
 
+    /// The plant's truth report of the step at `t` (the `sim_truth` topic, at the rate-loop
+    /// topics' rate).
+    pub fn truth(&mut self, t: u64, truth: &crate::link::sim::SimTruth) {
+        if self.logging && self.truth_schedule.due(t) {
+            self.sink.write(TopicId::SimTruth, t, |r| {
+                r.u64(t).f32s(truth.inertia).f32s(truth.disturbance);
+            });
+        }
+    }
+
     /// Journal records of the replay (`crate::replay`), as `replay_input` samples; false (and
     /// nothing written) while no log runs.
     pub fn journal(&mut self, records: &[crate::replay::Record]) -> bool {
@@ -388,6 +401,7 @@ impl FlightLog {
 
     fn set_rates(&mut self) {
         self.inner.set_rate(self.params.get(Param::SDLOG_RATE_INNER));
+        self.truth_schedule.set_rate(self.params.get(Param::SDLOG_RATE_INNER));
         self.outer.set_rate(self.params.get(Param::SDLOG_RATE_OUTER));
         self.status.set_rate(self.params.get(Param::SDLOG_RATE_STAT));
     }

@@ -84,6 +84,9 @@ topics! {
     AdaptiveRateControl = "adaptive_rate_control", Inner,
         "uint64_t timestamp;uint8_t rate_law;uint8_t guard_tripped;float[3] nu2_error;\
          float[3] theta1;float[3] theta2;float[3] theta3;float[3] k_hat;";
+    /// The plant's truth report (when it sends one): the true inertia diagonal (kg·m²) and
+    /// the disturbance w2(t) of eq (4) (rad/s², FLU: what θ̂2 estimates), in the paper's frame.
+    SimTruth = "sim_truth", Inner, "uint64_t timestamp;float[3] inertia;float[3] disturbance;";
     /// The replay journal (`crate::replay::recording`): one input from outside the plant in
     /// chunks, after `steps` lockstep steps.
     ReplayInput = "replay_input", Event,
