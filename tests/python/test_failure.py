@@ -331,6 +331,25 @@ altitude = 5.0
 )
 
 
+def check_the_flight_log(logs, t_set: float) -> None:
+    """The ULog shows the change: the parameter write, the true inertia and θ̂3 moving to it."""
+    from pyulog import ULog
+
+    (path,) = logs.glob("log/*/*.ulg")
+    log = ULog(str(path))
+    changes = [(t * 1e-6, v) for t, name, v in log.changed_parameters if name == "SIM_I_SCALE_Y"]
+    assert changes and changes[-1][1] == pytest.approx(1.5) and abs(changes[-1][0] - t_set) < 1.0, changes
+    truth = log.get_dataset("sim_truth").data
+    t_truth = truth["timestamp"] * 1e-6
+    iy = truth["inertia[1]"]
+    assert iy[t_truth < t_set - 0.5][-1] == f32(0.16) and iy[-1] == f32(0.24)
+    est = log.get_dataset("adaptive_rate_control").data
+    t_est, theta3_q = est["timestamp"] * 1e-6, est["theta3[1]"]
+    at_set, end = theta3_q[t_est <= t_set][-1], theta3_q[-1]
+    print(f"ULog: theta3_q {at_set:.4f} at the change -> {end:.4f} at the end")
+    assert end > at_set and abs(end - 0.24) < abs(at_set - 0.24)
+
+
 def test_inertia_scale_set_in_flight_reaches_the_plant_and_the_estimate(tmp_path):
     """New scheme (RATE_CTRL 2). The plan flies 3 m steps north and south from t = 16 s (they
     excite the pitch axis, so that θ̂3 has something to learn from); the test sets
@@ -338,8 +357,10 @@ def test_inertia_scale_set_in_flight_reaches_the_plant_and_the_estimate(tmp_path
     truth, plan = tmp_path / "truth.csv", tmp_path / "moves.toml"
     plan.write_text(MOVES)
     params = write_params(tmp_path / "inertia.params", {"RATE_CTRL": 2})
+    logs = tmp_path / "logs"
     sitl = start_sitl(INERTIA_INSTANCE, "px4", tmp_path,
-                      extra_args=("--params", str(params), "--plan", str(plan), "--truth", str(truth)))
+                      extra_args=("--params", str(params), "--plan", str(plan), "--truth", str(truth),
+                                  "--log-dir", str(logs)))
     conn = connect(sitl)
     try:
         wait_alt(conn, HOVER_ALT, 0.1)
@@ -365,6 +386,7 @@ def test_inertia_scale_set_in_flight_reaches_the_plant_and_the_estimate(tmp_path
         # Towards the new inertia: up from where it was, closer to 0.24 than before.
         assert after > before
         assert abs(after - 0.24) < abs(before - 0.24)
+        check_the_flight_log(logs, t_set)
     finally:
         conn.close()
         sitl.stop()
