@@ -166,3 +166,53 @@ impl GcsBench {
         Ok(out)
     }
 }
+
+/// The lockstep thread's cost of the ULog flight log, in process (no plant, no sockets): a
+/// pilot armed and hovering at 5 m runs `steps` steps without and then with
+/// [`crate::ulog::FlightLog::step`] (the default SDLOG_* rates, files under `log_dir`), five
+/// times alternately. Returns the median ns per step without and with the log, and the bytes
+/// logged per step.
+pub fn ulog_step_cost(steps: u64, log_dir: &std::path::Path) -> (f64, f64, f64) {
+    use crate::control::{Measurement, V3};
+    use crate::flight::{plan::Plan, Action};
+    use crate::params::ParamStore;
+    use crate::pilot::Pilot;
+    use crate::ulog::{FlightLog, LogConfig};
+    let measurement = |k: u64| {
+        let s = (k as f64 * 1e-3).sin();
+        Measurement {
+            position: V3::new(0.0, 0.0, 5.0),
+            rates: V3::new(0.01 * s, -0.02 * s, 0.005),
+            ..Default::default()
+        }
+    };
+    let mut pilot = Pilot::new(ParamStore::default(), Plan::default());
+    pilot.step(0, &measurement(0));
+    let armed = pilot.apply(&Action::Arm).and_then(|()| pilot.apply(&Action::Takeoff { altitude: 5.0 }));
+    assert!(armed.is_ok(), "the bench pilot must arm: {armed:?}");
+    let mut log = FlightLog::new(LogConfig { log_dir: log_dir.to_path_buf(), ..Default::default() });
+    let (mut without, mut with) = (Vec::new(), Vec::new());
+    let mut k = 1;
+    for _ in 0..5 {
+        let t0 = Instant::now();
+        for _ in 0..steps {
+            std::hint::black_box(pilot.step(k * 1000, &measurement(k)));
+            k += 1;
+        }
+        without.push(t0.elapsed().as_nanos() as f64 / steps as f64);
+        let t0 = Instant::now();
+        for _ in 0..steps {
+            let cmd = pilot.step(k * 1000, &measurement(k));
+            log.step(k * 1000, &pilot, &cmd);
+            k += 1;
+        }
+        with.push(t0.elapsed().as_nanos() as f64 / steps as f64);
+    }
+    log.finish();
+    let bytes: u64 = crate::ulog::files::date_dirs(&log_dir.join(crate::ulog::files::LOG_SUBDIR))
+        .iter()
+        .flat_map(|d| std::fs::read_dir(d).into_iter().flatten().flatten())
+        .filter_map(|f| f.metadata().ok().map(|m| m.len()))
+        .sum();
+    (percentiles(without).0, percentiles(with).0, bytes as f64 / (5 * steps) as f64)
+}

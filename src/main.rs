@@ -174,6 +174,11 @@ enum BenchKind {
         #[arg(long)]
         no_pin: bool,
     },
+    /// The lockstep thread's cost of the ULog flight log per step, in process.
+    Ulog {
+        #[arg(long, default_value_t = 100_000)]
+        steps: u64,
+    },
     /// A GCS client against a running autopilot: parameter download and command round trips.
     Gcs {
         #[arg(long, default_value_t = 0)]
@@ -259,6 +264,16 @@ fn bench(what: BenchKind) -> anyhow::Result<()> {
             let split = launcher::place_lockstep(pin, !no_pin, 0)?;
             let (rate, p50, p99) = autopilot::bench::udp_floor(n, split)?;
             println!("udp floor: {rate:.0} round trips/s, rtt p50 {p50:.1} us, p99 {p99:.1} us");
+        }
+        BenchKind::Ulog { steps } => {
+            let dir = std::env::temp_dir().join(format!("autopilot-bench-ulog-{}", std::process::id()));
+            let (without, with, bytes) = autopilot::bench::ulog_step_cost(steps, &dir);
+            std::fs::remove_dir_all(&dir).ok();
+            println!(
+                "ulog step cost: pilot step {without:.0} ns, with the flight log {with:.0} ns (+{:.0} ns, {:.1} %), {bytes:.0} bytes per step",
+                with - without,
+                100.0 * (with - without) / without
+            );
         }
         BenchKind::Gcs { instance, n } => {
             let mut b = autopilot::bench::GcsBench::listen(instance)?;

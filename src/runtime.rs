@@ -4,8 +4,9 @@
 //!
 //! Nothing here blocks on anything but the plant's socket: log lines go through a bounded,
 //! lossy queue to their writer thread (`tracing-appender`), the step CSV through a bounded
-//! queue to its own ([`crate::steplog`]), outgoing frames and file work through the I/O
-//! thread's queue.
+//! queue to its own ([`crate::steplog`]), the flight log (ULog) through its writer thread's
+//! ([`crate::ulog`], which drops rather than waits), outgoing frames and file work through the
+//! I/O thread's queue.
 
 use crate::estimator::ground_truth::GroundTruth;
 use crate::estimator::StateEstimator;
@@ -324,6 +325,10 @@ pub fn run(opts: RunOptions, stop: Arc<AtomicBool>, mut plant_gone: impl FnMut()
         SimLink::connect(opts.plant, spin).map_err(|e| anyhow::anyhow!("the simulator link to {}: {e}", opts.plant))?;
     let (waker, signing_key_file) = (Arc::new(sim.waker()?), opts.signing_key_file.clone());
     let io = Io::start(IoConfig { instance: opts.instance, system_id: 1, waker, signing_key_file })?;
+    // Before pinning, as the I/O thread: the flight log's writer thread must not share the
+    // lockstep thread's CPU.
+    let flight_log =
+        FlightLog::new(LogConfig { log_dir: opts.log_dir.clone(), home: opts.home, sim_args: opts.sim_args.clone() });
     // After the I/O thread has started, so that only this thread is pinned.
     if let Some(cpu) = opts.lockstep_cpu {
         hil::transport::pin_to_cpu(cpu)
@@ -345,11 +350,7 @@ pub fn run(opts: RunOptions, stop: Arc<AtomicBool>, mut plant_gone: impl FnMut()
         pilot: Pilot::new(opts.params, opts.plan),
         ground: GroundStation::new(opts.personality, opts.home, opts.params_file.clone()),
         log,
-        flight_log: FlightLog::new(LogConfig {
-            log_dir: opts.log_dir.clone(),
-            home: opts.home,
-            sim_args: opts.sim_args.clone(),
-        }),
+        flight_log,
         pending: Pending::new(),
         span: Span::default(),
         sim_time_usec: 0,

@@ -158,21 +158,33 @@ pub fn patch_dropout(out: &mut [u8], at: usize, duration_ms: u16) {
     out[at + MSG_HEADER..at + DROPOUT_LEN].copy_from_slice(&duration_ms.to_le_bytes());
 }
 
-/// A data message under construction: `uint16 msg_id` and the fields, appended in the order
-/// of the topic's format. Each scalar is aligned to its size (at most 8) from the start of
-/// the fields, with zero bytes: the `_padding` fields of the format.
-pub struct Record<'a> {
-    out: &'a mut Vec<u8>,
-    /// Where the fields start.
-    fields: usize,
+/// The largest data message, header included (every topic's layout must fit).
+pub const MAX_DATA_MESSAGE: usize = 256;
+/// Bytes before a data message's fields: msg_size, msg_type, msg_id.
+const DATA_HEADER: usize = MSG_HEADER + 2;
+
+/// A data message under construction, on the stack: `uint16 msg_id` and the fields, appended
+/// in the order of the topic's format, then copied to the buffer at once. Each scalar is
+/// aligned to its size (at most 8) from the start of the fields, with zero bytes: the
+/// `_padding` fields of the format.
+pub struct Record {
+    bytes: [u8; MAX_DATA_MESSAGE],
+    len: usize,
 }
 
-impl Record<'_> {
+impl Record {
+    #[inline]
+    fn put<const N: usize>(&mut self, v: [u8; N]) {
+        self.bytes[self.len..self.len + N].copy_from_slice(&v);
+        self.len += N;
+    }
+
     #[inline]
     fn align(&mut self, size: usize) {
-        let misalign = (self.out.len() - self.fields) % size;
+        // The bytes are zero already: skipping them is the padding.
+        let misalign = (self.len - DATA_HEADER) % size;
         if misalign != 0 {
-            self.out.resize(self.out.len() + size - misalign, 0);
+            self.len += size - misalign;
         }
     }
 
@@ -180,7 +192,7 @@ impl Record<'_> {
     #[inline]
     pub fn u64(&mut self, v: u64) -> &mut Self {
         self.align(8);
-        self.out.extend_from_slice(&v.to_le_bytes());
+        self.put(v.to_le_bytes());
         self
     }
 
@@ -188,7 +200,7 @@ impl Record<'_> {
     #[inline]
     pub fn f64(&mut self, v: f64) -> &mut Self {
         self.align(8);
-        self.out.extend_from_slice(&v.to_le_bytes());
+        self.put(v.to_le_bytes());
         self
     }
 
@@ -196,7 +208,7 @@ impl Record<'_> {
     #[inline]
     pub fn f32(&mut self, v: f64) -> &mut Self {
         self.align(4);
-        self.out.extend_from_slice(&(v as f32).to_le_bytes());
+        self.put((v as f32).to_le_bytes());
         self
     }
 
@@ -205,7 +217,7 @@ impl Record<'_> {
     pub fn f32s<const N: usize>(&mut self, v: [f64; N]) -> &mut Self {
         self.align(4);
         for x in v {
-            self.out.extend_from_slice(&(x as f32).to_le_bytes());
+            self.put((x as f32).to_le_bytes());
         }
         self
     }
@@ -213,20 +225,20 @@ impl Record<'_> {
     /// A `uint8_t`.
     #[inline]
     pub fn u8(&mut self, v: u8) -> &mut Self {
-        self.out.push(v);
+        self.put([v]);
         self
     }
 
     /// A `bool` (one byte, 0 or 1).
     #[inline]
     pub fn bool(&mut self, v: bool) -> &mut Self {
-        self.out.push(u8::from(v));
+        self.put([u8::from(v)]);
         self
     }
 
     /// Bytes of the fields written so far.
     pub fn len(&self) -> usize {
-        self.out.len() - self.fields
+        self.len - DATA_HEADER
     }
 
     /// True before the first field.
@@ -236,15 +248,17 @@ impl Record<'_> {
 }
 
 /// A data message of `msg_id` whose fields `fill` writes; returns the size of its fields.
+/// Panics if they pass [`MAX_DATA_MESSAGE`] (a topic's layout is checked against it).
 #[inline]
 pub fn data(out: &mut Vec<u8>, msg_id: u16, fill: impl FnOnce(&mut Record)) -> usize {
-    let p = begin(out, kind::DATA);
-    out.extend_from_slice(&msg_id.to_le_bytes());
-    let fields = out.len();
-    fill(&mut Record { out, fields });
-    let size = out.len() - fields;
-    end(out, p);
-    size
+    let mut r = Record { bytes: [0; MAX_DATA_MESSAGE], len: DATA_HEADER };
+    r.bytes[2] = kind::DATA;
+    r.bytes[3..5].copy_from_slice(&msg_id.to_le_bytes());
+    fill(&mut r);
+    let payload = (r.len - MSG_HEADER) as u16;
+    r.bytes[..2].copy_from_slice(&payload.to_le_bytes());
+    out.extend_from_slice(&r.bytes[..r.len]);
+    r.len()
 }
 
 #[cfg(test)]

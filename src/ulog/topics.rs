@@ -1,5 +1,5 @@
 //! The logged topics: PX4's names and field names (NED/FRD frames as PX4), plus our
-//! `adaptive_rate_control`. Each is one line of [`topics!`]: an id, the name, the rate group
+//! `adaptive_rate_control`. Each is one line of `topics!`: an id, the name, the rate group
 //! and the fields in ULog's syntax (`type name;`, arrays `type[N] name;`, `timestamp` first).
 //! [`Layout`] turns the fields into the `F` format with its `_padding` fields and the size of
 //! a sample, by the same alignment rule as [`super::encoder::Record`] writes.
@@ -150,6 +150,9 @@ impl Layout {
         if offset == 0 {
             return Err("no fields".into());
         }
+        if offset + 5 > super::encoder::MAX_DATA_MESSAGE {
+            return Err(format!("{offset} bytes: more than a data message holds"));
+        }
         Ok(Layout { format, size: offset })
     }
 }
@@ -195,5 +198,7 @@ mod tests {
         assert!(Layout::of("uint64_t timestamp;floatx;").unwrap_err().contains("no name"));
         assert!(Layout::of("").is_err());
         assert_eq!(Layout::of("uint64_t timestamp;").unwrap().size, 8);
+        assert!(Layout::of("uint64_t timestamp;float[63] x;").unwrap_err().contains("more than"));
+        assert!(Layout::of("uint64_t timestamp;float[60] x;").is_ok());
     }
 }
