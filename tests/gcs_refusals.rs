@@ -149,6 +149,7 @@ fn bad_parameters_commands_and_set_points_are_refused() {
     let sim = std::process::Command::new(autopilot_bin())
         .args(["sim", "--instance", "8", "--speed", "2", "--sitl-bin", sitl_bin().to_str().unwrap()])
         .args(["--params-save", dir.join("saved.params").to_str().unwrap()])
+        .args(["--log-dir", common::test_log_dir().to_str().unwrap()])
         .stdout(std::process::Stdio::null())
         .stderr(std::fs::File::create(dir.join("sim.stderr")).unwrap())
         .spawn()

@@ -31,6 +31,22 @@ pub fn scratch(name: &str) -> PathBuf {
     d
 }
 
+/// Where the processes these tests start write their flight logs (`--log-dir`, unless a
+/// test gives its own): a scratch directory, never the repository (the default, the
+/// directory of `--params-save`, is the working directory there).
+pub fn test_log_dir() -> PathBuf {
+    std::env::temp_dir().join(format!("autopilot-test-logs-{}", std::process::id()))
+}
+
+/// `args` with `--log-dir` [`test_log_dir`] unless they have one.
+fn with_log_dir(args: &[&str]) -> Vec<String> {
+    let mut a: Vec<String> = args.iter().map(|s| s.to_string()).collect();
+    if !args.contains(&"--log-dir") {
+        a.extend(["--log-dir".to_string(), test_log_dir().display().to_string()]);
+    }
+    a
+}
+
 /// Runs `autopilot sim ...` to completion (it stops by itself at --max-time), killing it after
 /// `limit`. Returns (stdout, stderr).
 pub fn run_sim_in(dir: &Path, limit: Duration, args: &[&str]) -> (String, String) {
@@ -38,7 +54,7 @@ pub fn run_sim_in(dir: &Path, limit: Duration, args: &[&str]) -> (String, String
     let mut child = Command::new(autopilot_bin())
         .arg("sim")
         .args(["--sitl-bin", sitl_bin().to_str().unwrap()])
-        .args(args)
+        .args(with_log_dir(args))
         .stdin(Stdio::null())
         .stdout(std::fs::File::create(&o).unwrap())
         .stderr(std::fs::File::create(&e).unwrap())
@@ -67,7 +83,9 @@ pub fn run_sim_in(dir: &Path, limit: Duration, args: &[&str]) -> (String, String
     (out, err)
 }
 
+/// Starts `bin` (the autopilot with [`test_log_dir`] for its flight logs).
 pub fn spawn(bin: &Path, args: &[&str]) -> Child {
+    let args = if bin == autopilot_bin() { with_log_dir(args) } else { args.iter().map(|s| s.to_string()).collect() };
     Command::new(bin)
         .args(args)
         .stdin(Stdio::null())
