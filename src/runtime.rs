@@ -4,8 +4,9 @@
 //!
 //! Nothing here blocks on anything but the plant's socket: log lines go through a bounded,
 //! lossy queue to their writer thread (`tracing-appender`), the step CSV through a bounded
-//! queue to its own ([`crate::steplog`]), outgoing frames and file work through the I/O
-//! thread's queue.
+//! queue to its own ([`crate::steplog`]), the flight log (ULog) through its writer thread's
+//! ([`crate::ulog`], which drops rather than waits), outgoing frames and file work through the
+//! I/O thread's queue.
 
 use crate::estimator::ground_truth::GroundTruth;
 use crate::estimator::StateEstimator;
@@ -433,11 +434,6 @@ impl Vehicle {
             let config = IoConfig { instance: opts.instance, system_id: 1, waker, signing_key_file, log_dir, tlog };
             (Some(Io::start(config)?), tlog_writer)
         };
-        // After the I/O thread has started, so that only this thread is pinned.
-        if let Some(cpu) = opts.lockstep_cpu {
-            hil::transport::pin_to_cpu(cpu)
-                .map_err(|e| anyhow::anyhow!("pinning the lockstep thread to CPU {cpu}: {e}"))?;
-        }
         let links = io.as_ref().map_or_else(|| "none (a replay)".to_string(), |io| io.endpoints.join(", "));
         say(&format!("autopilot: simulator {} (from {}), GCS links {links}", opts.plant, sim.local_addr()?));
         let log = opts.log.as_deref().map(StepLog::create).transpose()?;
@@ -478,6 +474,12 @@ impl Vehicle {
         v.pilot.set_conventions(opts.personality.conventions());
         mission::install_all(&mut v.ground, &mut v.pilot, plans, files);
         v.replay_due();
+        // Last, once every other thread has started (I/O, the log writers: threads inherit
+        // the CPU mask), so that only this thread is pinned.
+        if let Some(cpu) = opts.lockstep_cpu {
+            hil::transport::pin_to_cpu(cpu)
+                .map_err(|e| anyhow::anyhow!("pinning the lockstep thread to CPU {cpu}: {e}"))?;
+        }
         Ok(v)
     }
 }
