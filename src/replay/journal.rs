@@ -9,7 +9,7 @@
 //! scale with it). Replaying these after the same steps, against the same plant, reproduces
 //! the flight bit for bit.
 //!
-//! Each input encodes to a few bytes ([`Input::encode`], [`Input::decode`]): frames as
+//! Each input encodes to a few bytes ([`Stamped::encode`], [`Stamped::decode`]): frames as
 //! MAVLink 2 frames (the same decoder as the links reads them back), the rest field by field,
 //! little-endian.
 

@@ -68,8 +68,12 @@ fn fly(log: &mut FlightLog, pilot: &mut Pilot, from: u64, to: u64) {
 #[test]
 fn an_armed_flight_is_one_well_formed_log_with_params_strings_and_changes() {
     let dir = temp_dir("flight");
-    let mut log =
-        FlightLog::new(LogConfig { log_dir: dir.clone(), home: Home::default(), sim_args: "--seed 3".into() });
+    let mut log = FlightLog::new(LogConfig {
+        log_dir: dir.clone(),
+        home: Home::default(),
+        sim_args: "--seed 3".into(),
+        info: Vec::new(),
+    });
     let mut pilot = Pilot::new(ParamStore::default(), Plan::default());
     fly(&mut log, &mut pilot, 0, 100);
     assert!(!log.logging(), "SDLOG_MODE 0 waits for arming");
@@ -212,11 +216,21 @@ fn every_topic_of_a_flying_pilot_matches_its_format() {
     let mut pilot = flying_pilot(ParamStore::default());
     pilot.apply(&Action::Sticks(crate::flight::sticks::Sticks { forward: 0.5, ..Default::default() })).unwrap();
     fly(&mut log, &mut pilot, 0, 200);
+    // The topics fed from outside the pilot: the plant's truth report and the replay journal
+    // (one record of two chunks).
+    let truth = crate::link::sim::SimTruth { time_usec: 200_000, inertia: [0.16, 0.16, 0.32], disturbance: [0.1; 3] };
+    log.truth(200_000, &truth);
+    assert!(log.journal(&[crate::replay::Record { steps: 200, time_usec: 200_000, bytes: vec![7; 300] }]));
     log.finish();
     let bytes = std::fs::read(&logs(&dir)[0]).unwrap();
     let (_, msgs) = messages(&bytes);
     let ids: std::collections::HashSet<u16> =
         msgs.iter().filter(|m| m.0 == b'D').map(|m| u16::from_le_bytes([m.1[0], m.1[1]])).collect();
     assert_eq!(ids.len(), TOPICS.len(), "every topic has samples");
+    // The journal comes back whole through the reader.
+    let read = crate::ulog::reader::ULog::parse(&bytes).unwrap();
+    let journal = crate::replay::recording::records(&read).unwrap();
+    assert_eq!(journal.len(), 1);
+    assert_eq!((journal[0].steps, journal[0].time_usec, journal[0].bytes.clone()), (200, 200_000, vec![7; 300]));
     std::fs::remove_dir_all(&dir).unwrap();
 }
