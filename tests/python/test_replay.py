@@ -1,8 +1,9 @@
 """`autopilot replay`: a flight driven by a ground station, flown again from its ULog alone.
 
 The flight takes off from its command line, then a pymavlink client changes a parameter,
-repositions the vehicle 15 m north and sends a command the autopilot does not know, at moments
-set by wall-clock timing (so nothing but the journal in the log can tell the replay when they
+repositions the vehicle 15 m north, sends a command the autopilot does not know, scales the
+plant's pitch inertia (SIM_I_SCALE_Y) and halves motor 1's thrust for a moment
+(MAV_CMD_INJECT_FAILURE), at moments set by wall-clock timing (so nothing but the journal in the log can tell the replay when they
 came). The replay must produce a bit-identical log and the same per-step CSV, and the flight it
 replays must really have been changed by the client (the vehicle ends at the reposition target,
 which the command line alone never flies to).
@@ -46,7 +47,7 @@ def sim_args(instance: int, tmp: Path, speed: str, max_time: float, params: Path
 
 def params_file(tmp: Path, sdlog_mode: int) -> Path:
     p = tmp / f"sdlog{sdlog_mode}.params"
-    p.write_text(f"1\t1\tSDLOG_MODE\t{sdlog_mode}\t6\n")
+    p.write_text(f"1\t1\tSDLOG_MODE\t{sdlog_mode}\t6\n1\t1\tSYS_FAILURE_EN\t1\t6\n")
     return p
 
 
@@ -90,6 +91,16 @@ def fly_with_a_client(tmp: Path) -> Path:
         conn.mav.command_long_send(1, 1, UNKNOWN_COMMAND, 0, 0, 0, 0, 0, 0, 0, 0)
         ack = recv(conn, "COMMAND_ACK", 5, proc, lambda m: m.command == UNKNOWN_COMMAND)
         assert ack.result == mav.MAV_RESULT_UNSUPPORTED
+        # The paper's uncertainty and a fault, changed while flying: inertia x1.5 on the pitch
+        # axis, motor 1 at half thrust for a moment.
+        conn.mav.param_set_send(1, 1, b"SIM_I_SCALE_Y", 1.5, mav.MAV_PARAM_TYPE_REAL32)
+        recv(conn, "PARAM_VALUE", 5, proc, lambda m: m.param_id == "SIM_I_SCALE_Y" and abs(m.param_value - 1.5) < 1e-6)
+        for failure in (mav.FAILURE_TYPE_WRONG, mav.FAILURE_TYPE_OK):
+            conn.mav.command_long_send(1, 1, mav.MAV_CMD_INJECT_FAILURE, 0,
+                                       mav.FAILURE_UNIT_SYSTEM_MOTOR, failure, 1, 0, 0, 0, 0)  # fmt: skip
+            ack = recv(conn, "COMMAND_ACK", 5, proc, lambda m: m.command == mav.MAV_CMD_INJECT_FAILURE)
+            assert ack.result == mav.MAV_RESULT_ACCEPTED, ack
+            time.sleep(0.25)
         proc.wait(timeout=120)
     finally:
         if proc.poll() is None:
@@ -120,7 +131,7 @@ def test_a_flight_driven_by_a_ground_station_replays_bit_identically(tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
     assert "bit-identical" in r.stdout, r.stdout
     inputs = int(re.search(r"replay: (\d+) journal inputs", r.stdout).group(1))
-    assert inputs >= 4, r.stdout  # heartbeats, the parameter, the reposition, the unknown command
+    assert inputs >= 7, r.stdout  # heartbeats, two parameters, the reposition, three commands
     assert (out / "replay.csv").read_bytes() == flown.read_bytes()
 
     # The same log, drawn: the figures of a real flight, its mode changes marked.
