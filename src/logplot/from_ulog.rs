@@ -87,7 +87,11 @@ fn estimates(log: &ULog) -> Option<Estimates> {
     Some(Estimates { theta, k_hat, nu2_error: vector(log, TOPIC, "nu2_error"), laws: names })
 }
 
-/// Every logged message, the `vehicle_status` changes, and the guard trips.
+/// The prefix of the plant's parameters.
+const SIM_PREFIX: &str = "SIM_";
+
+/// Every logged message, the `vehicle_status` changes, the changes of the plant's `SIM_*`
+/// parameters, and the guard trips.
 fn events(log: &ULog) -> Vec<Marker> {
     let mut m: Vec<Marker> = log
         .messages
@@ -100,6 +104,13 @@ fn events(log: &ULog) -> Vec<Marker> {
         .collect();
     let status = |f| series(log, "vehicle_status", f).unwrap_or_default();
     m.extend(status_markers(&status("nav_state"), &status("arming_state"), &status("failsafe")));
+    // The plant's uncertainties changed in flight (the `SIM_*` parameters) are injected
+    // faults as much as a motor failure is.
+    m.extend(log.parameter_changes.iter().filter(|p| p.name.starts_with(SIM_PREFIX)).map(|p| Marker {
+        t: p.timestamp as f64 / US_PER_S,
+        label: format!("{} = {}", p.name, p.value.as_f64().map_or_else(|| "?".into(), |v| format!("{v}"))),
+        color: FAULT,
+    }));
     if let Some(guard) = series(log, "adaptive_rate_control", "guard_tripped") {
         m.extend(changes(&guard, FAULT, |v| if v != 0.0 { "guard tripped" } else { "guard reset" }.to_string()));
     }

@@ -134,7 +134,7 @@ def test_a_flight_driven_by_a_ground_station_replays_bit_identically(tmp_path):
     assert inputs >= 7, r.stdout  # heartbeats, two parameters, the reposition, three commands
     assert (out / "replay.csv").read_bytes() == flown.read_bytes()
 
-    # The same log, drawn: the figures of a real flight, its mode changes marked.
+    # The same log, drawn: the figures of a real flight, its mode and plant changes marked.
     figures = tmp_path / "figures"
     r = subprocess.run([str(AUTOPILOT_BIN), "plot", str(log), "--out", str(figures)], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stdout + r.stderr
@@ -142,7 +142,8 @@ def test_a_flight_driven_by_a_ground_station_replays_bit_identically(tmp_path):
         (png,) = figures.glob(f"*_{name}.png")
         (svg,) = figures.glob(f"*_{name}.svg")
         assert png.stat().st_size > 20_000, png
-    assert "AUTO_LOITER" in (figures / svg.name.replace("path_top", "position")).read_text()
+    theta3 = (figures / svg.name.replace("path_top", "theta3")).read_text()
+    assert "AUTO_LOITER" in theta3 and "SIM_I_SCALE_Y = 1.5" in theta3
 
 
 def test_a_log_that_does_not_start_at_boot_is_refused(tmp_path):
