@@ -4,6 +4,7 @@
 
 use crate::control::cascade::Outer;
 use crate::control::guard::{Guard, Observation};
+use crate::control::hover::{HoverConfig, HoverIntegrator};
 use crate::control::mixer::Mixer;
 use crate::control::rate::{RateInput, RateKind, RateLaw, RateState, Saturation};
 use crate::control::{Cascade, CascadeOutput, CascadeState, Measurement, Reference, V3};
@@ -50,6 +51,8 @@ pub struct Pilot {
     last_reference: Option<Reference>,
     /// Counts the parameter writes (the flight log diffs the table when it changes).
     params_generation: u64,
+    /// The vertical integral action's estimate (MPC_USE_HTE; `control::hover`).
+    hover: HoverIntegrator,
 }
 
 /// The per-step settings of the loop.
@@ -123,6 +126,29 @@ fn battery_limits(p: &ParamStore, battery: &mut BatteryMonitor) {
         (p.get(Param::BAT_LOW_THR), p.get(Param::BAT_CRIT_THR), p.get(Param::BAT_EMERGEN_THR));
 }
 
+/// `reference` with the vertical integral action's estimate b̂ added to its acceleration
+/// feed-forward (so U_z of eq (7) gains b̂), after one integrator sample of `ts` seconds on the
+/// altitude error; frozen while landed or not `flying`; `reference` itself (and the estimate
+/// reset) when MPC_USE_HTE is off (`config` None).
+fn with_hover_bias(
+    hover: &mut HoverIntegrator,
+    config: Option<HoverConfig>,
+    flying: bool,
+    reference: &Reference,
+    m: &Measurement,
+    ts: f64,
+) -> Reference {
+    let Some(config) = config else {
+        hover.reset();
+        return *reference;
+    };
+    let frozen = !flying || crate::flight::landed(m);
+    hover.sample(&config, m.position.z - reference.position.z, ts, frozen);
+    let mut biased = *reference;
+    biased.acceleration.z += hover.bias();
+    biased
+}
+
 fn mixer_of(p: &ParamStore) -> Mixer {
     crate::tuning::mixer(p)
 }
@@ -150,6 +176,7 @@ impl Pilot {
             saturation: Saturation::NONE,
             last_reference: None,
             params_generation: 0,
+            hover: HoverIntegrator::default(),
         }
     }
 
@@ -281,6 +308,7 @@ impl Pilot {
         self.release_guard();
         self.control = None;
         self.held_outer = None;
+        self.hover.reset();
         self.last_time_usec = None;
         self.flight.rebase();
     }
@@ -312,6 +340,7 @@ impl Pilot {
                 self.held_outer = None;
                 self.last_output = None;
                 self.last_reference = None;
+                self.hover.reset();
                 return Actuation::Off;
             }
             Command::Track(r) => (r, None),
@@ -326,6 +355,9 @@ impl Pilot {
             self.held_outer =
                 Some(Outer { virtual_control: V3::zeros(), thrust, attitude_command: euler, yaw_rate: 0.0 });
         } else if self.held_outer.is_none() || self.steps_since_outer + 1 >= divider {
+            let flying = self.flight.flying();
+            let hover = self.cascade.config.hover;
+            let reference = with_hover_bias(&mut self.hover, hover, flying, &reference, m, ts * divider as f64);
             self.held_outer = Some(self.cascade.outer_sample(&reference, m));
             self.steps_since_outer = 0;
         } else {
@@ -343,6 +375,12 @@ impl Pilot {
             self.saturation = self.mixer.saturation(&c.torque, &motors);
             Actuation::Motors([motors[0], motors[1], motors[2], motors[3]])
         }
+    }
+
+    /// The vertical integral action's estimate b̂, m/s² (the hover thrust is m (g + b̂));
+    /// `None` while MPC_USE_HTE is off.
+    pub fn hover_bias(&self) -> Option<f64> {
+        self.cascade.config.hover.map(|_| self.hover.bias())
     }
 
     /// The rate-law guard after one sample with output `c` (`control::guard`): on a trip the

@@ -2,6 +2,7 @@
 //! which field of [`ControlConfig`].
 
 use crate::control::guard::GuardConfig;
+use crate::control::hover::HoverConfig;
 use crate::control::mixer::Mixer;
 use crate::control::rate::{AsmcBounds, AsmcLaw, Chi, Drho3, EstimateBounds, Interval, RateKind};
 use crate::control::thrust::{DragVelocity, ThrustMode};
@@ -79,6 +80,10 @@ pub fn control_config(s: &ParamStore) -> ControlConfig {
     c.model.drag = s.get(P::VEH_DRAG);
     c.model.gravity = s.get(P::VEH_GRAVITY);
     c.max_tilt = Some(s.get(P::MPC_TILTMAX_AIR).to_radians());
+    c.hover = flag(s, P::MPC_USE_HTE).then(|| {
+        let (kp, kd) = (c.position.kp.z, c.position.kd.z);
+        HoverConfig::new(s.get(P::MPC_HTE_GAIN), kp, kd, s.get(P::MPC_HTE_RANGE), c.model.gravity)
+    });
     safety_limits(s, &mut c);
     c
 }
@@ -89,6 +94,7 @@ pub fn mixer(s: &ParamStore) -> Mixer {
         arm_length: s.get(P::MIX_ARM_LEN),
         max_thrust: s.get(P::MIX_THR_MAX),
         yaw_moment_ratio: s.get(P::MIX_YAW_KM),
+        thrust_model_factor: s.get(P::THR_MDL_FAC),
     }
 }
 

@@ -3,6 +3,7 @@
 
 use super::attitude::AttitudeGains;
 use super::guard::GuardConfig;
+use super::hover::HoverConfig;
 use super::position::PositionGains;
 use super::rate::{Asmc, Ecaa, NewScheme, Pid, RateController, RateKind};
 use super::thrust::{DragVelocity, ThrustMode, VehicleModel};
@@ -33,6 +34,9 @@ pub struct ControlConfig {
     /// The guard that hands an adaptive rate law over to the PID law (`None`: off, as in the
     /// paper's study). The pilot runs it; see [`super::guard`].
     pub guard: Option<GuardConfig>,
+    /// The vertical integral action on the altitude error (`None`: off, the paper's PD loop).
+    /// The pilot runs it and adds its estimate to U_z; see [`super::hover`].
+    pub hover: Option<HoverConfig>,
     /// Which rate law flies.
     pub rate_kind: RateKind,
     pub ecaa: Ecaa,

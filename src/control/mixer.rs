@@ -4,8 +4,12 @@
 //! Inverse of the allocation (u, τx, τy, τz) = B T with B rows (1), (y_i d), (−x_i d), (s_i κ).
 //! Saturation: roll/pitch are kept first (collective thrust shifted, then roll/pitch scaled if
 //! they alone exceed the range), yaw gets what headroom remains, as PX4's mixer prioritizes.
+//!
+//! The allocation works in rotor thrust; each rotor's thrust fraction T_i / T_max becomes its
+//! command through the inverse thrust curve ([`super::thrust_curve`], PX4's `THR_MDL_FAC`).
 
 use super::rate::Saturation;
+use super::thrust_curve::{command_of_thrust, thrust_of_command};
 use super::V3;
 use nalgebra::Vector4;
 
@@ -13,15 +17,17 @@ use nalgebra::Vector4;
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Mixer {
     pub arm_length: f64,
-    /// T_max per rotor, N (normalized command 1, linear thrust curve).
+    /// T_max per rotor, N (normalized command 1).
     pub max_thrust: f64,
     /// κ, m.
     pub yaw_moment_ratio: f64,
+    /// f of the thrust curve T/T_max = (1 − f) u + f u² (PX4's `THR_MDL_FAC`; 0: linear).
+    pub thrust_model_factor: f64,
 }
 
 impl Default for Mixer {
     fn default() -> Self {
-        Self { arm_length: 0.25, max_thrust: 11.76, yaw_moment_ratio: 0.016 }
+        Self { arm_length: 0.25, max_thrust: 11.76, yaw_moment_ratio: 0.016, thrust_model_factor: 0.0 }
     }
 }
 
@@ -46,7 +52,9 @@ impl Mixer {
         ROTORS
             .iter()
             .zip(commands.iter())
-            .map(|(&(sx, sy, sz), &c)| V3::new(sy * d, -sx * d, sz * km) * (c * self.max_thrust))
+            .map(|(&(sx, sy, sz), &c)| {
+                V3::new(sy * d, -sx * d, sz * km) * (thrust_of_command(c, self.thrust_model_factor) * self.max_thrust)
+            })
             .sum()
     }
 
@@ -98,7 +106,10 @@ impl Mixer {
                 yaw_scale = yaw_scale.min(t.max(0.0) / -yaw[i]);
             }
         }
-        Vector4::from_fn(|i, _| ((base + rp[i] + yaw[i] * yaw_scale) / t_max).clamp(0.0, 1.0))
+        Vector4::from_fn(|i, _| {
+            let fraction = ((base + rp[i] + yaw[i] * yaw_scale) / t_max).clamp(0.0, 1.0);
+            command_of_thrust(fraction, self.thrust_model_factor)
+        })
     }
 }
 
@@ -108,7 +119,8 @@ mod tests {
 
     fn wrench(m: &Mixer, c: &Vector4<f64>) -> (f64, V3) {
         let d = m.arm_length * std::f64::consts::FRAC_1_SQRT_2;
-        let t = c * m.max_thrust;
+        let f = m.thrust_model_factor;
+        let t = c.map(|u| ((1.0 - f) * u + f * u * u) * m.max_thrust);
         let u = t.sum();
         let tau = V3::new(
             (0..4).map(|i| ROTORS[i].1 * d * t[i]).sum(),
@@ -125,6 +137,22 @@ mod tests {
         let c = m.mix(25.0, &tau);
         let (u, t) = wrench(&m, &c);
         assert!((u - 25.0).abs() < 1e-9 && (t - tau).norm() < 1e-9, "{u} {t}");
+    }
+
+    #[test]
+    fn a_quadratic_thrust_curve_is_inverted_exactly() {
+        let tau = V3::new(0.3, -0.5, 0.05);
+        for f in [0.3, 0.72, 1.0] {
+            let m = Mixer { thrust_model_factor: f, ..Mixer::default() };
+            let c = m.mix(25.0, &tau);
+            let (u, t) = wrench(&m, &c);
+            assert!((u - 25.0).abs() < 1e-9 && (t - tau).norm() < 1e-9, "f {f}: {u} {t}");
+            assert_eq!(m.saturation(&tau, &c), Saturation::NONE, "f {f}");
+        }
+        // Hover at a quarter of full thrust per rotor: half command on the quadratic curve.
+        let m = Mixer { thrust_model_factor: 1.0, ..Mixer::default() };
+        let c = m.mix(m.max_thrust, &V3::zeros());
+        assert!(c.iter().all(|&x| (x - 0.5).abs() < 1e-15), "{c}");
     }
 
     proptest::proptest! {

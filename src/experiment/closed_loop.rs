@@ -219,6 +219,7 @@ impl<'a> ClosedLoop<'a> {
                 arm_length: spec.scenario.actuator.rotors.arm_length,
                 max_thrust: spec.scenario.actuator.rotors.max_thrust,
                 yaw_moment_ratio: spec.scenario.actuator.rotors.yaw_moment_ratio,
+                thrust_model_factor: spec.scenario.actuator.rotors.thrust_model_factor,
             },
         };
         Self { spec, cascade, act, last_reference: Cell::new((f64::NAN, spec.trajectory.at(0.0))) }

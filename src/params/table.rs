@@ -204,4 +204,9 @@ parameters! {
     SIM_MOT3_EFF: Real32, 1.0, 0.0, 1.0, "", "Simulator: thrust factor of motor 3 (front left)";
     SIM_MOT4_EFF: Real32, 1.0, 0.0, 1.0, "", "Simulator: thrust factor of motor 4 (rear right)";
     SIM_MASS_SCALE: Real32, 1.0, 0.5, 2.0, "", "Simulator: factor on the true mass (a payload picked up or dropped)";
+    // Thrust curve (PX4's THR_MDL_FAC) and vertical integral action (in place of PX4's HTE).
+    THR_MDL_FAC: Real32, 0.0, 0.0, 1.0, "", "Rotor thrust curve: thrust/T_max = (1 - f) u + f u^2 of the command u, inverted by the mixer (0 = linear)";
+    MPC_USE_HTE: Int32, 0.0, 0.0, 1.0, "", "Vertical integral action estimating the hover-thrust error: 1 on, 0 off (the paper's PD loop)";
+    MPC_HTE_GAIN: Real32, 0.4, 0.0, 100.0, "1/s^3", "Integral gain K_I on the altitude error (capped at PD_KP_Z PD_KD_Z / 2)";
+    MPC_HTE_RANGE: Real32, 0.5, 0.05, 1.0, "", "Hover-thrust estimate bounded to +- this fraction of the modelled weight";
 }

@@ -37,12 +37,16 @@ pub struct Flight {
 impl Flight {
     /// The pilot with the default parameters and `changes`, on the ground at the origin.
     pub fn new(changes: &[(Param, f64)]) -> Self {
+        Self::on(&Scenario::sitl_default(), changes)
+    }
+
+    /// [`Self::new`] over the plant `scenario` (a variant of the SITL's default one).
+    pub fn on(scenario: &Scenario, changes: &[(Param, f64)]) -> Self {
         let mut params = ParamStore::default();
         for &(p, v) in changes {
             params.set(p, v).unwrap_or_else(|e| panic!("{e}"));
         }
-        let scenario = Scenario::sitl_default();
-        let plant = Plant::new(&scenario, scenario.initial_state_or_zero(), scenario.dt);
+        let plant = Plant::new(scenario, scenario.initial_state_or_zero(), scenario.dt);
         assert_eq!(scenario.dt, TS, "one plant step per lockstep step");
         let mut f = Self { plant, pilot: Pilot::new(params, Default::default()), step: 0, notices: Vec::new() };
         f.step();

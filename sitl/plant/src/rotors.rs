@@ -1,7 +1,9 @@
 //! Actuators: the paper's ideal wrench, or four rotors in PX4's quad-X layout.
 //!
-//! Rotor model: normalized command c ∈ [0, 1] → thrust set point c·T_max (linear, PX4's
-//! `THR_MDL_FAC = 0`), first-order lag with time constant τ_m, thrust limited to [0, T_max].
+//! Rotor model: normalized command c ∈ [0, 1] → thrust set point ((1 − f)·c + f·c²)·T_max
+//! (f = `thrust_model_factor`: 0 linear, the default, PX4's `THR_MDL_FAC = 0`; 1 thrust ∝ c²,
+//! rotor speed ∝ c as Gazebo and jMAVSim model it), first-order lag with time constant τ_m,
+//! thrust limited to [0, T_max].
 //! Yaw torque is κ·T per rotor with the sign of the rotor's reaction.
 //!
 //! Defaults for the paper's 2.4 kg vehicle with thrust-to-weight ≈ 2: T_max = 11.76 N per rotor
@@ -23,11 +25,19 @@ pub struct RotorParams {
     pub yaw_moment_ratio: f64,
     /// First-order motor time constant τ_m, s.
     pub time_constant: f64,
+    /// f ∈ [0, 1] of the thrust curve T/T_max = (1 − f)·c + f·c² (0: linear, the default).
+    pub thrust_model_factor: f64,
 }
 
 impl Default for RotorParams {
     fn default() -> Self {
-        Self { arm_length: 0.25, max_thrust: 11.76, yaw_moment_ratio: 0.016, time_constant: 0.02 }
+        Self {
+            arm_length: 0.25,
+            max_thrust: 11.76,
+            yaw_moment_ratio: 0.016,
+            time_constant: 0.02,
+            thrust_model_factor: 0.0,
+        }
     }
 }
 
@@ -94,7 +104,15 @@ impl RotorParams {
     /// commands are treated as zero.
     #[inline]
     pub fn thrust_setpoint(&self, command: &Vector4<f64>) -> Vector4<f64> {
-        command.map(|c| if c.is_finite() { c.clamp(0.0, 1.0) * self.max_thrust } else { 0.0 })
+        let f = self.thrust_model_factor;
+        command.map(|c| {
+            if !c.is_finite() {
+                return 0.0;
+            }
+            let c = c.clamp(0.0, 1.0);
+            let fraction = if f == 0.0 { c } else { (1.0 - f) * c + f * c * c };
+            fraction * self.max_thrust
+        })
     }
 
     /// dT/dt of the first-order motor lag.
@@ -142,5 +160,15 @@ mod tests {
         let p = RotorParams::default();
         let s = p.thrust_setpoint(&Vector4::new(-0.5, 0.5, 1.7, f64::NAN));
         assert_eq!(s, Vector4::new(0.0, 0.5 * p.max_thrust, p.max_thrust, 0.0));
+    }
+
+    #[test]
+    fn the_thrust_curve_factor_bends_the_curve() {
+        let p = RotorParams { thrust_model_factor: 1.0, ..Default::default() };
+        let s = p.thrust_setpoint(&Vector4::new(0.0, 0.5, 1.0, 0.25));
+        assert_eq!(s, Vector4::new(0.0, 0.25, 1.0, 0.0625) * p.max_thrust);
+        let p = RotorParams { thrust_model_factor: 0.5, ..Default::default() };
+        let s = p.thrust_setpoint(&Vector4::new(0.5, 0.0, 0.0, 0.0));
+        assert_relative_eq!(s[0], (0.25 + 0.125) * p.max_thrust, epsilon = 1e-12);
     }
 }

@@ -208,6 +208,9 @@ impl Scenario {
             positive("actuator.rotors.max_thrust", r.max_thrust)?;
             positive("actuator.rotors.yaw_moment_ratio", r.yaw_moment_ratio)?;
             positive("actuator.rotors.time_constant", r.time_constant)?;
+            if !(0.0..=1.0).contains(&finite("actuator.rotors.thrust_model_factor", r.thrust_model_factor)?) {
+                return Err(invalid("actuator.rotors.thrust_model_factor", "must be within [0, 1]"));
+            }
         }
         Ok(())
     }
@@ -289,5 +292,10 @@ mod tests {
         assert!(err("[[inertia_schedule]]\ntime = 1.0").contains("inertia_schedule[0]"));
         assert!(err("[actuator]\nmodel = \"rotors\"\n[actuator.rotors]\ntime_constant = 0.0")
             .contains("actuator.rotors.time_constant"));
+        let curve = |f: &str| format!("[actuator]\nmodel = \"rotors\"\n[actuator.rotors]\nthrust_model_factor = {f}");
+        assert!(err(&curve("1.5")).contains("actuator.rotors.thrust_model_factor"));
+        assert!(err(&curve("nan")).contains("actuator.rotors.thrust_model_factor"));
+        let quadratic = Scenario::from_toml_str(&curve("1.0"), "test").unwrap();
+        assert_eq!(quadratic.actuator.rotors.thrust_model_factor, 1.0);
     }
 }
