@@ -202,7 +202,7 @@ pub fn spawn_plant(o: &PlantOptions) -> anyhow::Result<Child> {
 /// of `autopilot sim`, which lives as long as the process). If this process died between
 /// the fork and the `prctl`, the child exits at once instead.
 #[cfg(target_os = "linux")]
-fn die_with_parent(cmd: &mut Command) {
+pub fn die_with_parent(cmd: &mut Command) {
     use std::os::unix::process::CommandExt;
     let parent = std::process::id();
     // SAFETY: the closure runs between fork and exec and makes only async-signal-safe calls
@@ -222,7 +222,7 @@ fn die_with_parent(cmd: &mut Command) {
 
 /// Elsewhere the plant outlives a killed autopilot (it stops with `--max-time`).
 #[cfg(not(target_os = "linux"))]
-fn die_with_parent(_cmd: &mut Command) {}
+pub fn die_with_parent(_cmd: &mut Command) {}
 
 /// Asks the plant to stop (SIGTERM) and waits up to two seconds before killing it.
 pub fn stop_plant(child: &mut Child) {

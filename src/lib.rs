@@ -16,6 +16,7 @@ pub mod control;
 pub mod estimator;
 pub mod experiment;
 pub mod flight;
+pub mod fleet;
 pub mod fsutil;
 pub mod launcher;
 pub mod link;

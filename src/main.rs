@@ -7,7 +7,7 @@ use autopilot::flight::plan::Plan;
 use autopilot::flight::Action;
 use autopilot::link::personality::Personality;
 use autopilot::params::{self, Param, ParamStore};
-use autopilot::{launcher, runtime};
+use autopilot::{fleet, launcher, runtime};
 use clap::{Parser, Subcommand};
 use hil::geo::Home;
 use std::io::Write as _;
@@ -77,6 +77,10 @@ struct VehicleArgs {
     /// (QGC's and MAVProxy's .tlog: per frame a big-endian Unix time in µs, then the frame).
     #[arg(long, value_name = "FILE")]
     tlog: Option<PathBuf>,
+    /// Send the GCS link's telemetry to HOST:PORT instead of 127.0.0.1:14550 (repeatable; e.g.
+    /// a QGroundControl outside a Docker container or WSL; give 127.0.0.1:14550 too to keep it).
+    #[arg(long, value_name = "HOST:PORT", value_parser = fleet::parse_gcs)]
+    gcs: Vec<std::net::SocketAddr>,
 }
 
 /// `autopilot sim`'s own options.
@@ -112,6 +116,13 @@ struct SimArgs {
     /// `sitl --help`).
     #[arg(long, value_name = "ARG", allow_hyphen_values = true)]
     sitl_arg: Vec<String>,
+    /// Fly N vehicles: instances --instance .. --instance + N - 1 (system ids instance + 1),
+    /// each its own `autopilot sim` process and plant; files get the instance in their name.
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    count: u16,
+    /// One vehicle of a `--count` fleet (set by the fleet for its members).
+    #[arg(long = "fleet-member", hide = true)]
+    fleet_member: bool,
 }
 
 /// `autopilot repro`'s options.
@@ -230,8 +241,12 @@ enum BenchKind {
     },
 }
 
-fn load_params(files: &[PathBuf]) -> anyhow::Result<ParamStore> {
+/// The defaults, `MAV_SYS_ID` = instance + 1 (as PX4's SITL start-up sets it), then the files.
+fn load_params(files: &[PathBuf], instance: u16) -> anyhow::Result<ParamStore> {
     let mut p = ParamStore::default();
+    let sysid = fleet::system_id_of(instance)
+        .ok_or_else(|| anyhow::anyhow!("--instance {instance}: no MAVLink system id left (instances 0..=254)"))?;
+    p.set(Param::MAV_SYS_ID, f64::from(sysid)).map_err(|e| anyhow::anyhow!("MAV_SYS_ID: {e}"))?;
     for f in files {
         params::file::load(&mut p, f)?;
     }
@@ -239,7 +254,7 @@ fn load_params(files: &[PathBuf]) -> anyhow::Result<ParamStore> {
 }
 
 fn run_options(v: &VehicleArgs, plant: std::net::SocketAddr) -> anyhow::Result<runtime::RunOptions> {
-    let params = load_params(&v.params)?;
+    let params = load_params(&v.params, v.instance)?;
     let mut plan = match &v.plan {
         Some(p) => Plan::load(p)?,
         None => Plan::default(),
@@ -251,7 +266,7 @@ fn run_options(v: &VehicleArgs, plant: std::net::SocketAddr) -> anyhow::Result<r
         plan.steps.insert(0, (0.0, Action::Takeoff { altitude: alt }));
         plan.steps.insert(0, (0.0, Action::Arm));
     }
-    let params_dir = v.params_save.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
+    let params_dir = params_dir(v);
     Ok(runtime::RunOptions {
         plant,
         instance: v.instance,
@@ -272,10 +287,16 @@ fn run_options(v: &VehicleArgs, plant: std::net::SocketAddr) -> anyhow::Result<r
             .clone()
             .unwrap_or_else(|| params_dir.join(format!("signing-{}.key", v.instance))),
         tlog: v.tlog.clone(),
+        gcs: v.gcs.clone(),
         lockstep_cpu: None,
         replay: None,
         log_info: start_info(v)?,
     })
+}
+
+/// The directory of `--params-save`, the default of the other file locations.
+fn params_dir(v: &VehicleArgs) -> &std::path::Path {
+    v.params_save.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."))
 }
 
 /// How this flight was started, for the flight log's header (a replay reads it): the command
@@ -353,8 +374,46 @@ fn bench(what: BenchKind) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn sim(vehicle: VehicleArgs, a: SimArgs) -> anyhow::Result<()> {
-    sim_with(vehicle, a, |_| {})
+fn sim(mut vehicle: VehicleArgs, mut a: SimArgs) -> anyhow::Result<()> {
+    let instances = fleet::instances(vehicle.instance, a.count).map_err(anyhow::Error::msg)?;
+    if a.count > 1 || a.fleet_member {
+        member_files(&mut vehicle, &mut a);
+    }
+    if a.count == 1 {
+        return sim_with(vehicle, a, |_| {});
+    }
+    if a.sitl_bin.is_none() {
+        // Once here, rather than by every member at the same time.
+        let build = if a.no_build { launcher::Build::Never } else { launcher::Build::IfStale };
+        launcher::ensure_plant_built(&launcher::default_plant_binary(), build)?;
+    }
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let mut others = fleet::Fleet::spawn(&std::env::current_exe()?, &args, instances.skip(1))?;
+    let timed = vehicle.max_time.is_some();
+    sim_with(vehicle, a, |_| {})?;
+    // Timed flights end by themselves, a moment apart; otherwise this one was stopped, and
+    // dropping the fleet stops the others.
+    if timed {
+        let failed = others.wait(FLEET_GRACE);
+        if !failed.is_empty() {
+            bail!("vehicles of instances {failed:?} failed or did not stop");
+        }
+    }
+    Ok(())
+}
+
+/// How long the other vehicles of a timed fleet may take to finish after the first.
+const FLEET_GRACE: std::time::Duration = std::time::Duration::from_secs(30);
+
+/// A fleet member's files: the instance in every file name (`fleet::member_path`) and its own
+/// log directory, so that no two vehicles write or serve the same file.
+fn member_files(v: &mut VehicleArgs, a: &mut SimArgs) {
+    let k = v.instance;
+    v.log_dir = Some(fleet::member_log_dir(v.log_dir.as_deref().unwrap_or(params_dir(v)), k));
+    v.params_save = fleet::member_path(&v.params_save, k);
+    for path in [&mut v.log, &mut v.truth, &mut v.tlog, &mut a.plant_log].into_iter().flatten() {
+        *path = fleet::member_path(path, k);
+    }
 }
 
 /// `sim`, with the options adjusted by `adjust` before the flight.
@@ -438,6 +497,8 @@ fn replay(r: ReplayArgs) -> anyhow::Result<()> {
     vehicle.log_dir = Some(r.out.clone());
     plant.plant_log = plant.plant_log.map(|_| r.out.join("truth.csv"));
     plant.speed = r.speed;
+    // One vehicle, whatever the flight was part of.
+    (plant.count, plant.fleet_member) = (1, false);
     let until = log.topics.iter().filter_map(|t| t.timestamps().last()).copied().max().unwrap_or(0);
     let (params, unknown) = recording::parameters(&log);
     // One step past the last one logged (the flight ended there, or at its --max-time).

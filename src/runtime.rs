@@ -73,6 +73,8 @@ pub struct RunOptions {
     pub signing_key_file: PathBuf,
     /// Record every frame of the ground-station links, both ways, in this `.tlog` file.
     pub tlog: Option<PathBuf>,
+    /// Where the GCS link sends telemetry (`--gcs`); empty: 127.0.0.1:14550.
+    pub gcs: Vec<SocketAddr>,
     /// The CPU to pin the lockstep thread to (the plant runs on another): then waits for the
     /// plant always spin. `None`: the OS places it, and spinning is decided as
     /// [`SpinMode::Auto`] does.
@@ -404,6 +406,11 @@ impl Vehicle {
     }
 }
 
+/// This vehicle's MAVLink system id: `MAV_SYS_ID` at the start (a change applies at the next).
+fn system_id(params: &ParamStore) -> u8 {
+    params.get(crate::params::Param::MAV_SYS_ID) as u8
+}
+
 /// Removes what a writer killed mid-save left beside the files this process writes (the
 /// parameter file and the plans; `fsutil`), before anything is read or written.
 fn remove_stale_saves(opts: &RunOptions) {
@@ -431,11 +438,13 @@ impl Vehicle {
             let (waker, signing_key_file) = (Arc::new(sim.waker()?), opts.signing_key_file.clone());
             let (tlog, tlog_writer) = opts.tlog.as_deref().map(tlog::start).transpose()?.unzip();
             let log_dir = opts.log_dir.clone();
-            let config = IoConfig { instance: opts.instance, system_id: 1, waker, signing_key_file, log_dir, tlog };
+            let (instance, system_id, gcs) = (opts.instance, system_id(&opts.params), opts.gcs.clone());
+            let config = IoConfig { instance, system_id, gcs, waker, signing_key_file, log_dir, tlog };
             (Some(Io::start(config)?), tlog_writer)
         };
         let links = io.as_ref().map_or_else(|| "none (a replay)".to_string(), |io| io.endpoints.join(", "));
-        say(&format!("autopilot: simulator {} (from {}), GCS links {links}", opts.plant, sim.local_addr()?));
+        let id = system_id(&opts.params);
+        say(&format!("autopilot: simulator {} (from {}), system id {id}, GCS links {links}", opts.plant, sim.local_addr()?));
         let log = opts.log.as_deref().map(StepLog::create).transpose()?;
         let truth_log = opts.truth_log.as_deref().map(StepLog::create_truth).transpose()?;
         let files = PlanFiles { dir: opts.plans_dir.clone(), instance: opts.instance };
@@ -471,6 +480,7 @@ impl Vehicle {
             sim_time_usec: 0,
         };
         v.ground.unix_start_usec = unix_time_usec();
+        v.ground.system_id = system_id(&opts.params);
         v.pilot.set_conventions(opts.personality.conventions());
         mission::install_all(&mut v.ground, &mut v.pilot, plans, files);
         v.replay_due();

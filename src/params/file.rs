@@ -75,9 +75,10 @@ pub fn to_string(store: &ParamStore, header: &[&str], sysid: u8, compid: u8) -> 
     s
 }
 
-/// Writes the store atomically.
+/// Writes the store atomically, under the vehicle's system id (`MAV_SYS_ID`).
 pub fn save(store: &ParamStore, path: &Path, header: &[&str]) -> std::io::Result<()> {
-    crate::fsutil::write_bytes_atomically(path, to_string(store, header, 1, 1).as_bytes())
+    let sysid = store.get(super::Param::MAV_SYS_ID) as u8;
+    crate::fsutil::write_bytes_atomically(path, to_string(store, header, sysid, 1).as_bytes())
 }
 
 #[cfg(test)]

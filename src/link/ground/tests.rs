@@ -1754,6 +1754,7 @@ fn telemetry_at_time_zero_broadcasts_every_default_stream_that_has_something_to_
 }
 
 mod limits;
+mod system_id;
 
 // ---------------------------------------------------------------------------------------------
 // Failure injection and the simulator's parameters (relayed to the plant, `plant`)

@@ -115,6 +115,8 @@ impl IoCounters {
 pub struct IoConfig {
     pub instance: u16,
     pub system_id: u8,
+    /// Where the GCS channel sends telemetry (`--gcs`, in order); empty: 127.0.0.1:14550.
+    pub gcs: Vec<SocketAddr>,
     /// Wakes the lockstep thread when frames are waiting.
     pub waker: Arc<hil::transport::Waker>,
     /// The MAVLink 2 signing key file: read at start (missing: signing off), written on
@@ -195,12 +197,17 @@ impl Io {
         let mut udp = Vec::new();
         let mut endpoints = Vec::new();
         let in_use = |what: String| move |e: std::io::Error| std::io::Error::new(e.kind(), format!("{what}: {e}"));
-        for (local, remote) in udp::px4_ports(cfg.instance) {
-            let socket = std::net::UdpSocket::bind(udp::localhost(local))
-                .map_err(in_use(format!("GCS link udp 127.0.0.1:{local}")))?;
+        for (channel, (local, remote)) in udp::px4_ports(cfg.instance).into_iter().enumerate() {
+            let remotes = match channel {
+                0 if !cfg.gcs.is_empty() => cfg.gcs.clone(),
+                _ => vec![udp::localhost(remote)],
+            };
+            let bind = udp::bind_address(local, &remotes);
+            let socket = std::net::UdpSocket::bind(bind).map_err(in_use(format!("GCS link udp {bind}")))?;
             socket.set_nonblocking(true)?;
-            endpoints.push(format!("udp {} -> {}", socket.local_addr()?, udp::localhost(remote)));
-            udp.push((socket, udp::Peers::new(udp::localhost(remote))));
+            let to: Vec<String> = remotes.iter().map(ToString::to_string).collect();
+            endpoints.push(format!("udp {} -> {}", socket.local_addr()?, to.join(" + ")));
+            udp.push((socket, udp::Peers::with_defaults(remotes)));
         }
         let port = tcp_port(cfg.instance).ok_or_else(|| {
             std::io::Error::new(std::io::ErrorKind::InvalidInput, "instance too large for a TCP port")

@@ -2,7 +2,10 @@
 //!
 //! Instance N binds 127.0.0.1:18570+N and sends to 127.0.0.1:14550 (QGroundControl's port),
 //! and binds 127.0.0.1:14580+N and sends to 127.0.0.1:14540+N (the API port of MAVSDK and
-//! MAVROS; instances past 9 all use 14549, as PX4 does). Each channel answers every peer that
+//! MAVROS; instances past 9 all use 14549, as PX4 does). `--gcs HOST:PORT` (repeatable)
+//! replaces 127.0.0.1:14550 by its addresses. Several instances all sending to 14550 is what
+//! PX4's multi-vehicle SITL does: each comes from its own local port with its own system id
+//! (`MAV_SYS_ID`), and a ground station answers each vehicle at the port it came from. Each channel answers every peer that
 //! talks to it: a table of up to [`MAX_PEERS`] addresses, not one remembered address.
 //!
 //! When the table is full, a new peer takes the place of the one silent for longest, but
@@ -38,10 +41,22 @@ pub fn localhost(port: u16) -> SocketAddr {
     SocketAddr::V4(SocketAddrV4::new(Ipv4Addr::LOCALHOST, port))
 }
 
-/// Where one channel sends: its default remote and every peer heard from.
+/// Where a channel with `local` port binds to reach `remotes`: the loopback address, unless a
+/// remote is elsewhere (`--gcs` to a Docker host or a WSL Windows side), then every interface
+/// (a socket bound to 127.0.0.1 cannot send off the machine).
+pub fn bind_address(local: u16, remotes: &[SocketAddr]) -> SocketAddr {
+    if remotes.iter().all(|r| r.ip().is_loopback()) {
+        localhost(local)
+    } else {
+        SocketAddr::V4(SocketAddrV4::new(Ipv4Addr::UNSPECIFIED, local))
+    }
+}
+
+/// Where one channel sends: its default remotes and every peer heard from.
 #[derive(Clone, Debug)]
 pub struct Peers {
-    default_remote: SocketAddr,
+    /// Always sent to, in this order (a ground station may listen there before it talks).
+    defaults: Vec<SocketAddr>,
     /// Each peer and when it was last heard.
     peers: Vec<(SocketAddr, Instant)>,
     /// New peers refused because every place was held by an active one.
@@ -50,13 +65,24 @@ pub struct Peers {
 
 impl Peers {
     pub fn new(default_remote: SocketAddr) -> Self {
-        Self { default_remote, peers: Vec::new(), refused: 0 }
+        Self::with_defaults(vec![default_remote])
+    }
+
+    /// A channel that always sends to each of `defaults` (duplicates dropped).
+    pub fn with_defaults(mut defaults: Vec<SocketAddr>) -> Self {
+        let mut seen = Vec::with_capacity(defaults.len());
+        defaults.retain(|d| {
+            let new = !seen.contains(d);
+            seen.push(*d);
+            new
+        });
+        Self { defaults, peers: Vec::new(), refused: 0 }
     }
 
     /// Remembers `from` (a peer that sent a valid frame) as heard at `now`. False when the
     /// table is full of active peers and `from` was refused (counted in [`Self::refused`]).
     pub fn heard(&mut self, from: SocketAddr, now: Instant) -> bool {
-        if from == self.default_remote {
+        if self.defaults.contains(&from) {
             return true;
         }
         if let Some(p) = self.peers.iter_mut().find(|(a, _)| *a == from) {
@@ -80,9 +106,9 @@ impl Peers {
         }
     }
 
-    /// The default remote, then every other peer, each once.
+    /// The default remotes, then every other peer, each once.
     pub fn targets(&self) -> impl Iterator<Item = SocketAddr> + '_ {
-        std::iter::once(self.default_remote).chain(self.peers.iter().map(|(a, _)| *a))
+        self.defaults.iter().copied().chain(self.peers.iter().map(|(a, _)| *a))
     }
 }
 
@@ -95,6 +121,23 @@ mod tests {
         assert_eq!(px4_ports(0), [(18570, 14550), (14580, 14540)]);
         assert_eq!(px4_ports(3), [(18573, 14550), (14583, 14543)]);
         assert_eq!(px4_ports(12)[1], (14592, 14549));
+    }
+
+    #[test]
+    fn gcs_remotes_are_each_sent_to_once_before_the_peers() {
+        let t0 = Instant::now();
+        let docker: SocketAddr = "172.17.0.1:14550".parse().unwrap();
+        let mut p = Peers::with_defaults(vec![docker, localhost(14550), docker]);
+        assert!(p.heard(docker, t0));
+        assert!(p.heard(localhost(40000), t0));
+        assert_eq!(p.targets().collect::<Vec<_>>(), vec![docker, localhost(14550), localhost(40000)]);
+    }
+
+    #[test]
+    fn a_remote_off_the_machine_binds_every_interface() {
+        assert_eq!(bind_address(18570, &[localhost(14550)]), localhost(18570));
+        let wsl: SocketAddr = "192.168.1.20:14550".parse().unwrap();
+        assert_eq!(bind_address(18571, &[localhost(14550), wsl]), "0.0.0.0:18571".parse().unwrap());
     }
 
     #[test]
