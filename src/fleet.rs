@@ -178,7 +178,16 @@ mod tests {
     fn gcs_addresses_are_checked() {
         assert_eq!(parse_gcs("127.0.0.1:14550"), Ok("127.0.0.1:14550".parse().unwrap()));
         assert_eq!(parse_gcs("localhost:14551").map(|a| a.port()), Ok(14551));
-        for bad in ["127.0.0.1", "127.0.0.1:0", "0.0.0.0:14550", "224.0.0.1:14550", "1.2.3.4:99999", "1.2.3:14550", "[::1]:14550", ""] {
+        for bad in [
+            "127.0.0.1",
+            "127.0.0.1:0",
+            "0.0.0.0:14550",
+            "224.0.0.1:14550",
+            "1.2.3.4:99999",
+            "1.2.3:14550",
+            "[::1]:14550",
+            "",
+        ] {
             assert!(parse_gcs(bad).is_err(), "{bad}");
         }
     }
@@ -194,11 +203,31 @@ mod tests {
     #[test]
     fn a_member_gets_the_fleet_command_line_with_its_own_instance() {
         let args = strings(&[
-            "sim", "--count", "4", "--instance", "100", "--speed", "2", "--sitl-arg", "--instance", "--count=3",
-            "--instance=9", "--takeoff", "5",
+            "sim",
+            "--count",
+            "4",
+            "--instance",
+            "100",
+            "--speed",
+            "2",
+            "--sitl-arg",
+            "--instance",
+            "--count=3",
+            "--instance=9",
+            "--takeoff",
+            "5",
         ]);
         let want = strings(&[
-            "sim", "--speed", "2", "--sitl-arg", "--instance", "--takeoff", "5", "--instance", "102", MEMBER_FLAG,
+            "sim",
+            "--speed",
+            "2",
+            "--sitl-arg",
+            "--instance",
+            "--takeoff",
+            "5",
+            "--instance",
+            "102",
+            MEMBER_FLAG,
         ]);
         assert_eq!(member_args(&args, 102), want);
         // A member's own command line gives the same for another member.

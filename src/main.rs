@@ -241,12 +241,8 @@ enum BenchKind {
     },
 }
 
-/// The defaults, `MAV_SYS_ID` = instance + 1 (as PX4's SITL start-up sets it), then the files.
-fn load_params(files: &[PathBuf], instance: u16) -> anyhow::Result<ParamStore> {
+fn load_params(files: &[PathBuf]) -> anyhow::Result<ParamStore> {
     let mut p = ParamStore::default();
-    let sysid = fleet::system_id_of(instance)
-        .ok_or_else(|| anyhow::anyhow!("--instance {instance}: no MAVLink system id left (instances 0..=254)"))?;
-    p.set(Param::MAV_SYS_ID, f64::from(sysid)).map_err(|e| anyhow::anyhow!("MAV_SYS_ID: {e}"))?;
     for f in files {
         params::file::load(&mut p, f)?;
     }
@@ -254,7 +250,7 @@ fn load_params(files: &[PathBuf], instance: u16) -> anyhow::Result<ParamStore> {
 }
 
 fn run_options(v: &VehicleArgs, plant: std::net::SocketAddr) -> anyhow::Result<runtime::RunOptions> {
-    let params = load_params(&v.params, v.instance)?;
+    let params = load_params(&v.params)?;
     let mut plan = match &v.plan {
         Some(p) => Plan::load(p)?,
         None => Plan::default(),
@@ -376,11 +372,21 @@ fn bench(what: BenchKind) -> anyhow::Result<()> {
 
 fn sim(mut vehicle: VehicleArgs, mut a: SimArgs) -> anyhow::Result<()> {
     let instances = fleet::instances(vehicle.instance, a.count).map_err(anyhow::Error::msg)?;
-    if a.count > 1 || a.fleet_member {
-        member_files(&mut vehicle, &mut a);
-    }
-    if a.count == 1 {
+    let member = a.count > 1 || a.fleet_member;
+    if !member {
         return sim_with(vehicle, a, |_| {});
+    }
+    member_files(&mut vehicle, &mut a);
+    // PX4's multi-vehicle rule, over any --params file (as PX4's start-up script sets it
+    // after loading the saved parameters): a shared file cannot give each its own id.
+    let sysid = fleet::system_id_of(vehicle.instance).map(f64::from).unwrap_or(f64::from(u8::MAX));
+    let own_id = move |opts: &mut runtime::RunOptions| {
+        if let Err(e) = opts.params.set(Param::MAV_SYS_ID, sysid) {
+            runtime::say(&format!("autopilot: MAV_SYS_ID {sysid}: {e}"));
+        }
+    };
+    if a.count == 1 {
+        return sim_with(vehicle, a, own_id);
     }
     if a.sitl_bin.is_none() {
         // Once here, rather than by every member at the same time.
@@ -390,7 +396,7 @@ fn sim(mut vehicle: VehicleArgs, mut a: SimArgs) -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let mut others = fleet::Fleet::spawn(&std::env::current_exe()?, &args, instances.skip(1))?;
     let timed = vehicle.max_time.is_some();
-    sim_with(vehicle, a, |_| {})?;
+    sim_with(vehicle, a, own_id)?;
     // Timed flights end by themselves, a moment apart; otherwise this one was stopped, and
     // dropping the fleet stops the others.
     if timed {

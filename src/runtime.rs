@@ -444,7 +444,11 @@ impl Vehicle {
         };
         let links = io.as_ref().map_or_else(|| "none (a replay)".to_string(), |io| io.endpoints.join(", "));
         let id = system_id(&opts.params);
-        say(&format!("autopilot: simulator {} (from {}), system id {id}, GCS links {links}", opts.plant, sim.local_addr()?));
+        say(&format!(
+            "autopilot: simulator {} (from {}), system id {id}, GCS links {links}",
+            opts.plant,
+            sim.local_addr()?
+        ));
         let log = opts.log.as_deref().map(StepLog::create).transpose()?;
         let truth_log = opts.truth_log.as_deref().map(StepLog::create_truth).transpose()?;
         let files = PlanFiles { dir: opts.plans_dir.clone(), instance: opts.instance };

@@ -204,6 +204,6 @@ parameters! {
     SIM_MOT3_EFF: Real32, 1.0, 0.0, 1.0, "", "Simulator: thrust factor of motor 3 (front left)";
     SIM_MOT4_EFF: Real32, 1.0, 0.0, 1.0, "", "Simulator: thrust factor of motor 4 (rear right)";
     SIM_MASS_SCALE: Real32, 1.0, 0.5, 2.0, "", "Simulator: factor on the true mass (a payload picked up or dropped)";
-    // Identity: PX4's MAV_SYS_ID; `autopilot` sets it to instance + 1 before the --params files.
+    // Identity: PX4's MAV_SYS_ID; `autopilot sim --count` sets it to instance + 1 per vehicle.
     MAV_SYS_ID: Int32, 1.0, 1.0, 255.0, "", "MAVLink system id of this vehicle (read at start: a change applies at the next start)";
 }
