@@ -308,10 +308,16 @@ fn start_info(v: &VehicleArgs) -> anyhow::Result<Vec<(String, String)>> {
     Ok(out)
 }
 
+/// Set once Ctrl-C or SIGTERM has asked this process to stop.
+static SIGNALLED: AtomicBool = AtomicBool::new(false);
+
 fn stop_flag() -> anyhow::Result<Arc<AtomicBool>> {
     let stop = Arc::new(AtomicBool::new(false));
     let s = stop.clone();
-    ctrlc::set_handler(move || s.store(true, Ordering::Relaxed))?;
+    ctrlc::set_handler(move || {
+        SIGNALLED.store(true, Ordering::Relaxed);
+        s.store(true, Ordering::Relaxed);
+    })?;
     Ok(stop)
 }
 
@@ -397,9 +403,9 @@ fn sim(mut vehicle: VehicleArgs, mut a: SimArgs) -> anyhow::Result<()> {
     let mut others = fleet::Fleet::spawn(&std::env::current_exe()?, &args, instances.skip(1))?;
     let timed = vehicle.max_time.is_some();
     sim_with(vehicle, a, own_id)?;
-    // Timed flights end by themselves, a moment apart; otherwise this one was stopped, and
-    // dropping the fleet stops the others.
-    if timed {
+    // Timed flights end by themselves, a moment apart; after a signal, dropping the fleet
+    // stops the others.
+    if timed && !SIGNALLED.load(Ordering::Relaxed) {
         let failed = others.wait(FLEET_GRACE);
         if !failed.is_empty() {
             bail!("vehicles of instances {failed:?} failed or did not stop");
