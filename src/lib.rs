@@ -15,6 +15,7 @@ pub mod bench;
 pub mod control;
 pub mod estimator;
 pub mod experiment;
+pub mod fleet;
 pub mod flight;
 pub mod fsutil;
 pub mod launcher;

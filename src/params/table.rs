@@ -209,4 +209,6 @@ parameters! {
     MPC_USE_HTE: Int32, 0.0, 0.0, 1.0, "", "Vertical integral action estimating the hover-thrust error: 1 on, 0 off (the paper's PD loop)";
     MPC_HTE_GAIN: Real32, 0.4, 0.0, 100.0, "1/s^3", "Integral gain K_I on the altitude error (capped at PD_KP_Z PD_KD_Z / 2)";
     MPC_HTE_RANGE: Real32, 0.5, 0.05, 1.0, "", "Hover-thrust estimate bounded to +- this fraction of the modelled weight";
+    // Identity: PX4's MAV_SYS_ID; `autopilot sim --count` sets it to instance + 1 per vehicle.
+    MAV_SYS_ID: Int32, 1.0, 1.0, 255.0, "", "MAVLink system id of this vehicle (read at start: a change applies at the next start)";
 }
