@@ -13,6 +13,7 @@ use crate::flight::bounds::VelocityLimits;
 use crate::flight::geofence::{Action as FenceAction, Fence, Zone};
 use crate::flight::mission::{Mission, Progress};
 use crate::flight::plan::Plan;
+use crate::flight::step_rate::StepRate;
 use crate::flight::sticks::{StickLimits, Sticks};
 use crate::flight::{Action, Command, Conventions, Event, Flight, FlightLimits, Mode, Phase};
 use crate::params::{Param, ParamStore};
@@ -32,8 +33,11 @@ pub struct Pilot {
     plan: Plan,
     control: Option<CascadeState>,
     held_outer: Option<Outer>,
-    steps_since_outer: u64,
+    /// `time_usec` of the last position-loop sample.
+    last_outer_usec: Option<u64>,
     last_time_usec: Option<u64>,
+    /// The plant's step rate against RATE_LOOP_HZ (a warning on a mismatch).
+    step_rate: StepRate,
     /// Loop settings read from the parameters once (not by name on every step).
     loops: Loops,
     /// The last measurement and controller output (telemetry reads these).
@@ -59,8 +63,9 @@ pub struct Pilot {
 #[derive(Clone, Copy, Debug)]
 struct Loops {
     rate_hz: f64,
-    /// Rate-loop steps per position-loop step.
-    divider: u64,
+    /// The position loop's period (1 / POS_LOOP_HZ), µs: it samples when this much of the
+    /// plant's time has passed, whatever the plant's step.
+    outer_period_us: u64,
     wrench: bool,
 }
 
@@ -68,7 +73,7 @@ fn loops_of(p: &ParamStore) -> Loops {
     let rate_hz = p.get(Param::RATE_LOOP_HZ);
     Loops {
         rate_hz,
-        divider: (rate_hz / p.get(Param::POS_LOOP_HZ)).round().max(1.0) as u64,
+        outer_period_us: (1e6 / p.get(Param::POS_LOOP_HZ)).round().max(1.0) as u64,
         wrench: p.get(Param::HIL_ACT_MODE) as i32 == 1,
     }
 }
@@ -128,12 +133,12 @@ fn battery_limits(p: &ParamStore, battery: &mut BatteryMonitor) {
 
 /// `reference` with the vertical integral action's estimate b̂ added to its acceleration
 /// feed-forward (so U_z of eq (7) gains b̂), after one integrator sample of `ts` seconds on the
-/// altitude error; frozen while landed or not `flying`; `reference` itself (and the estimate
+/// altitude error; frozen while not `flying` or landed with nothing to climb to; `reference` itself (and the estimate
 /// reset) when MPC_USE_HTE is off (`config` None).
 fn with_hover_bias(
     hover: &mut HoverIntegrator,
     config: Option<HoverConfig>,
-    flying: bool,
+    (flying, landed): (bool, bool),
     reference: &Reference,
     m: &Measurement,
     ts: f64,
@@ -142,7 +147,10 @@ fn with_hover_bias(
         hover.reset();
         return *reference;
     };
-    let frozen = !flying || crate::flight::landed(m);
+    // On the ground with nothing above to climb to, the altitude error says nothing about
+    // the hover thrust; a take-off (the reference above) integrates, so a vehicle too heavy
+    // for its model still lifts off.
+    let frozen = !flying || (landed && reference.position.z <= m.position.z);
     hover.sample(&config, m.position.z - reference.position.z, ts, frozen);
     let mut biased = *reference;
     biased.acceleration.z += hover.bias();
@@ -167,8 +175,9 @@ impl Pilot {
             plan,
             control: None,
             held_outer: None,
-            steps_since_outer: 0,
+            last_outer_usec: None,
             last_time_usec: None,
+            step_rate: StepRate::default(),
             last_measurement: None,
             last_output: None,
             notices: Vec::new(),
@@ -310,13 +319,20 @@ impl Pilot {
         self.held_outer = None;
         self.hover.reset();
         self.last_time_usec = None;
+        self.last_outer_usec = None;
+        self.step_rate.reset();
         self.flight.rebase();
     }
 
     /// One lockstep step at `time_usec` with the state `m`.
     pub fn step(&mut self, time_usec: u64, m: &Measurement) -> Actuation {
         let ts = match self.last_time_usec {
-            Some(prev) if time_usec > prev => (time_usec - prev) as f64 * 1e-6,
+            Some(prev) if time_usec > prev => {
+                if let Some(warning) = self.step_rate.observe(time_usec - prev, self.loops.rate_hz) {
+                    self.flight.notice(warning, true);
+                }
+                (time_usec - prev) as f64 * 1e-6
+            }
             _ => 1.0 / self.loops.rate_hz,
         };
         self.last_time_usec = Some(time_usec);
@@ -349,24 +365,24 @@ impl Pilot {
             }
         };
         self.last_reference = Some(reference);
+        let outer_ts = self.outer_due(time_usec, ts);
         let state = self.control.get_or_insert_with(|| self.cascade.initial_state(&reference, m));
-        let divider = self.loops.divider;
         if let Some((euler, thrust)) = attitude {
             self.held_outer =
                 Some(Outer { virtual_control: V3::zeros(), thrust, attitude_command: euler, yaw_rate: 0.0 });
-        } else if self.held_outer.is_none() || self.steps_since_outer + 1 >= divider {
-            let flying = self.flight.flying();
+        } else if let Some(outer_ts) = outer_ts {
+            let (flying, landed) = (self.flight.flying(), self.flight.landed());
             let hover = self.cascade.config.hover;
-            let reference = with_hover_bias(&mut self.hover, hover, flying, &reference, m, ts * divider as f64);
+            let reference = with_hover_bias(&mut self.hover, hover, (flying, landed), &reference, m, outer_ts);
             self.held_outer = Some(self.cascade.outer_sample(&reference, m));
-            self.steps_since_outer = 0;
-        } else {
-            self.steps_since_outer += 1;
+            self.last_outer_usec = Some(time_usec);
         }
         let o = self.held_outer.expect("set above");
         let c = self.cascade.inner_sample_limited(&o, m, state, ts, &self.saturation);
         let c = self.guard_rate_law(c, m, ts);
         self.last_output = Some(c);
+        let model = &self.cascade.config.model;
+        self.flight.set_thrust_ratio(c.thrust / (model.mass * model.gravity));
         if self.loops.wrench {
             self.saturation = Saturation::NONE;
             Actuation::Wrench { thrust: c.thrust, torque: c.torque }
@@ -375,6 +391,22 @@ impl Pilot {
             self.saturation = self.mixer.saturation(&c.torque, &motors);
             Actuation::Motors([motors[0], motors[1], motors[2], motors[3]])
         }
+    }
+
+    /// The position loop's sample time when it is due at `time_usec` (step `ts` s): once
+    /// [`Loops::outer_period_us`] of the plant's time has passed since its last sample (half a
+    /// step early counts, so a period that is a whole number of steps samples on the step).
+    fn outer_due(&self, time_usec: u64, ts: f64) -> Option<f64> {
+        let period = self.loops.outer_period_us;
+        let (Some(last), Some(_)) = (self.last_outer_usec, self.held_outer) else { return Some(period as f64 * 1e-6) };
+        let since = time_usec.saturating_sub(last);
+        let half_step = (ts * 0.5e6) as u64;
+        (since + half_step >= period).then_some(since as f64 * 1e-6)
+    }
+
+    /// On the ground, by the land detector (`flight::land_detector`).
+    pub fn landed(&self) -> bool {
+        self.flight.landed()
     }
 
     /// The vertical integral action's estimate b̂, m/s² (the hover thrust is m (g + b̂));

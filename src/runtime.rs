@@ -285,12 +285,13 @@ impl Vehicle {
         if let (Some(log), Some(m)) = (self.log.as_mut(), self.pilot.last_measurement) {
             log.row(time_usec, &m, &self.pilot.last_output.unwrap_or_default());
         }
-        if let (Some(log), Some(truth)) = (self.truth_log.as_mut(), self.sim.truth()) {
+        let truth = self.sim.truth().filter(|t| t.time_usec == time_usec);
+        if let (Some(log), Some(truth)) = (self.truth_log.as_mut(), truth) {
             log.truth_row(&truth);
         }
         self.ground.gps_fix = self.sim.gps_fix(time_usec);
         self.flight_log.step(time_usec, &self.pilot, &cmd);
-        if let Some(truth) = self.sim.truth().filter(|t| t.time_usec == time_usec) {
+        if let Some(truth) = truth {
             self.flight_log.truth(time_usec, &truth);
         }
         self.ground.sensors = self.sim.sensor().cloned();

@@ -73,6 +73,10 @@ pub fn control_config(s: &ParamStore) -> ControlConfig {
     c.attitude.k_eta = axes(s, [P::ATT_K_ROLL, P::ATT_K_PITCH, P::ATT_K_YAW]);
     c.attitude.filter_time = s.get(P::ATT_TF);
     c.attitude.feedforward = s.get(P::ATT_FF) != 0.0;
+    c.attitude.feedforward_limit = match s.get(P::ATT_FF_MAX) {
+        limit if limit > 0.0 => limit,
+        _ => f64::INFINITY,
+    };
     c.drag_velocity = if flag(s, P::CTRL_DRAG_VEL) { DragVelocity::Desired } else { DragVelocity::Actual };
     c.thrust = if flag(s, P::CTRL_THR_MODE) { ThrustMode::Norm } else { ThrustMode::Projection };
     c.min_thrust = (s.get(P::CTRL_THR_MIN) >= 0.0).then(|| s.get(P::CTRL_THR_MIN));

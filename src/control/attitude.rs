@@ -3,6 +3,12 @@
 //! ν2d = J2(η2)⁻¹ (η̇2d + K_η (η2d − η2)), with the yaw error wrapped. If the rate loop were
 //! perfect the attitude error would obey ė_η = −K_η e_η. The roll/pitch rates η̇2d come from a
 //! dirty derivative: ξ̇ = (η2d − ξ)/T_f, η̇2d ≈ (η2d − ξ)/T_f; ψ̇d is analytic.
+//!
+//! A step of η2d (a position step through the PD loop tilts the set point at once) makes
+//! that derivative a spike of Δη/T_f: 0.07 rad over 10 ms asks for 7 rad/s, more than a
+//! low-authority airframe has. The roll/pitch feed-forward is therefore limited in norm to
+//! [`AttitudeGains::feedforward_limit`] (`ATT_FF_MAX`); the feedback term K_η e is not, so a
+//! step is still followed, at the pace of K_η. The paper's study keeps it unlimited.
 
 use super::frames::{wrap_pi, Attitude};
 use super::V3;
@@ -16,11 +22,13 @@ pub struct AttitudeGains {
     pub filter_time: f64,
     /// Use η̇2d as feed-forward (false: only ψ̇d).
     pub feedforward: bool,
+    /// Largest norm of the roll/pitch feed-forward (φ̇d, θ̇d), rad/s (∞: unlimited).
+    pub feedforward_limit: f64,
 }
 
 impl Default for AttitudeGains {
     fn default() -> Self {
-        Self { k_eta: V3::repeat(20.0), filter_time: 0.01, feedforward: true }
+        Self { k_eta: V3::repeat(20.0), filter_time: 0.01, feedforward: true, feedforward_limit: f64::INFINITY }
     }
 }
 
@@ -46,12 +54,23 @@ pub fn rate_command(
 ) -> RateCommand {
     let mut filter_rate = (desired - xi) / gains.filter_time;
     filter_rate.z = 0.0;
-    let mut euler_rate_ff = if gains.feedforward { filter_rate } else { V3::zeros() };
+    let mut euler_rate_ff = if gains.feedforward { limited(filter_rate, gains.feedforward_limit) } else { V3::zeros() };
     euler_rate_ff.z = yaw_rate;
     let mut error = desired - euler;
     error.z = wrap_pi(error.z);
     let rates = att.body_rates_from_euler_rates(&(euler_rate_ff + gains.k_eta.component_mul(&error)));
     RateCommand { rates, filter_rate }
+}
+
+/// `v` (z = 0) scaled down to norm `limit` if longer.
+#[inline]
+fn limited(v: V3, limit: f64) -> V3 {
+    let norm = v.norm();
+    if norm > limit {
+        v * (limit / norm)
+    } else {
+        v
+    }
 }
 
 /// Exact zero-order-hold update of the dirty-derivative filter over one sample `ts`:
@@ -86,5 +105,18 @@ mod tests {
         let expect =
             V3::new(ff.x + 20.0 * (desired.x - euler.x), ff.y + 20.0 * (desired.y - euler.y), 0.1 + 20.0 * err_yaw);
         assert!((euler_rate - expect).norm() < 1e-10, "{euler_rate} vs {expect}");
+    }
+
+    #[test]
+    fn a_set_point_step_feeds_forward_at_most_the_limit() {
+        let level = V3::zeros();
+        let att = Attitude::new(&level);
+        let step = V3::new(0.0, 0.07, 0.0);
+        let free = rate_command(&AttitudeGains::default(), &step, 0.0, &level, &att, &level);
+        assert!((free.rates.y - (7.0 + 20.0 * 0.07)).abs() < 1e-9, "unlimited: Δθ/T_f + K_η Δθ = {}", free.rates.y);
+        let g = AttitudeGains { feedforward_limit: 1.0, ..Default::default() };
+        let cmd = rate_command(&g, &step, 0.0, &level, &att, &level);
+        assert!((cmd.rates.y - (1.0 + 20.0 * 0.07)).abs() < 1e-9, "limited: {}", cmd.rates.y);
+        assert_eq!(cmd.filter_rate, free.filter_rate, "the filter itself is unchanged");
     }
 }

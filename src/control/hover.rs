@@ -17,8 +17,9 @@
 //! thrust's error as an acceleration: the hover thrust is m (g + b̂).
 //!
 //! Anti-windup, as every adaptive estimate here: b̂ stays within ±k g (k = `MPC_HTE_RANGE`,
-//! a hover thrust within (1 ± k) of the model's), it is frozen while landed or not flying (no
-//! altitude to correct on the ground) and reset to 0 when the motors stop (disarmed), so every
+//! a hover thrust within (1 ± k) of the model's), it is frozen while not flying or landed with
+//! the reference at or below the vehicle (no altitude to correct on the ground; a take-off
+//! integrates, so a vehicle heavier than its model still lifts off) and reset to 0 when the motors stop (disarmed), so every
 //! arming starts from the model.
 
 /// The integrator's gain and bound.

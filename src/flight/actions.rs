@@ -142,7 +142,7 @@ impl Flight {
     }
 
     fn on_land(&mut self, t: f64, m: &Measurement) -> Outcome {
-        if super::landed(m) || !self.flying() {
+        if self.land.landed() || !self.flying() {
             return Err("already on the ground");
         }
         if !matches!(self.phase, Phase::Land { .. }) {

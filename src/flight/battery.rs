@@ -228,6 +228,7 @@ mod tests {
         f.apply(&Action::Arm, 0.0, &at(0.0)).unwrap();
         f.apply(&Action::Takeoff { altitude: 10.0 }, 0.0, &at(0.0)).unwrap();
         f.hold(V3::new(3.0, 4.0, 10.0), 0.0);
+        f.update(0.0, &at(10.0));
         f
     }
 

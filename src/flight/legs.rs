@@ -181,7 +181,7 @@ impl Flight {
                 }
                 Item::Takeoff { at } => {
                     let height = at.height.unwrap_or(self.home.z + self.limits.takeoff_altitude);
-                    if super::landed(m) || m.position.z < super::GROUND_HEIGHT {
+                    if self.land.landed() || m.position.z < super::GROUND_HEIGHT {
                         self.ramp = (t, m.position.z);
                         let target = V3::new(m.position.x, m.position.y, height.max(m.position.z));
                         self.phase = Phase::Mission { leg: Leg::Climb { target, yaw: m.euler.z, item: true } };
@@ -315,7 +315,7 @@ impl Flight {
                 }
                 Command::Track(Reference::hold(target, yaw))
             }
-            Leg::Descend { x, y, yaw } => match self.descend(x, y, yaw, t, m) {
+            Leg::Descend { x, y, yaw } => match self.descend(x, y, yaw, t) {
                 Some(r) => Command::Track(r),
                 None => {
                     self.events.push(Event::Reached(seq));

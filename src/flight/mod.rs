@@ -21,10 +21,12 @@ pub mod battery;
 pub mod bounds;
 pub mod failsafe;
 pub mod geofence;
+pub mod land_detector;
 pub mod legs;
 pub mod mission;
 pub mod path;
 pub mod plan;
+pub mod step_rate;
 pub mod sticks;
 
 use crate::control::trajectory::{Reference, Trajectory};
@@ -316,6 +318,8 @@ pub struct Flight {
     /// When the landing vehicle was first seen on the ground (it disarms
     /// `disarm_after_landing` later).
     touchdown: Option<f64>,
+    /// Landed or airborne, from contact and motion ([`land_detector`]).
+    land: land_detector::LandDetector,
     now: f64,
     /// Time of the previous update (sticks integrate over it).
     last_update: f64,
@@ -329,16 +333,6 @@ pub struct Flight {
     /// The client-loss failsafes ([`failsafe`]).
     watch: failsafe::Watch,
     events: Vec<Event>,
-}
-
-/// Below this height (m) and [`LANDED_SPEED`] the vehicle counts as landed.
-pub const LANDED_HEIGHT: f64 = 0.05;
-/// m/s; see [`LANDED_HEIGHT`].
-pub const LANDED_SPEED: f64 = 0.3;
-
-/// Landed: near the ground and nearly still.
-pub fn landed(m: &Measurement) -> bool {
-    m.position.z < LANDED_HEIGHT && m.velocity.norm() < LANDED_SPEED
 }
 
 impl Flight {
@@ -358,6 +352,7 @@ impl Flight {
             hold_as: Mode::Hold,
             ramp: (0.0, 0.0),
             touchdown: None,
+            land: land_detector::LandDetector::default(),
             now: 0.0,
             last_update: 0.0,
             pending_setpoint: None,
@@ -394,6 +389,16 @@ impl Flight {
     /// True in the air (any phase but disarmed and idle).
     pub fn flying(&self) -> bool {
         !matches!(self.phase, Phase::Disarmed | Phase::Idle)
+    }
+
+    /// On the ground, from contact and motion ([`land_detector`]).
+    pub fn landed(&self) -> bool {
+        self.land.landed()
+    }
+
+    /// The thrust just commanded over the modelled hover thrust (for the land detector).
+    pub fn set_thrust_ratio(&mut self, ratio: f64) {
+        self.land.set_thrust_ratio(ratio);
     }
 
     /// The last sticks and the time (s) they arrived at.
@@ -446,6 +451,7 @@ impl Flight {
     pub fn update(&mut self, t: f64, m: &Measurement) -> Command {
         self.now = t;
         let command = self.advance(t, m);
+        self.land.update(t, m, !matches!(command, Command::Off));
         self.check_fence(m);
         self.check_data_link(t, m);
         self.check_failsafe_landing(t, m);
@@ -498,7 +504,7 @@ impl Flight {
                 }
                 Command::Track(path.at(t, yaw))
             }
-            Phase::Land { x, y, yaw } => match self.descend(x, y, yaw, t, m) {
+            Phase::Land { x, y, yaw } => match self.descend(x, y, yaw, t) {
                 Some(r) => Command::Track(r),
                 None => Command::Off,
             },
@@ -525,8 +531,8 @@ impl Flight {
 
     /// The reference of a descent over (x, y) at the landing speed; `None` once the vehicle
     /// has been on the ground for `disarm_after_landing` (it is disarmed then).
-    fn descend(&mut self, x: f64, y: f64, yaw: f64, t: f64, m: &Measurement) -> Option<Reference> {
-        if landed(m) {
+    fn descend(&mut self, x: f64, y: f64, yaw: f64, t: f64) -> Option<Reference> {
+        if self.land.landed() {
             let since = *self.touchdown.get_or_insert(t);
             if t - since >= self.limits.disarm_after_landing {
                 self.phase = Phase::Disarmed;

@@ -36,13 +36,19 @@ fn landing_disarms_after_touchdown_and_refusals_fit_the_state() {
     f.apply(&Action::Arm, 0.0, &at(0.0)).unwrap();
     assert!(f.apply(&Action::Reposition { position: V3::new(1.0, 0.0, 2.0), yaw: None }, 0.0, &at(0.0)).is_err());
     f.apply(&Action::Takeoff { altitude: 2.0 }, 0.0, &at(0.0)).unwrap();
+    f.update(4.9, &at(2.0));
     f.apply(&Action::Land, 5.0, &at(2.0)).unwrap();
     assert!(matches!(f.update(5.2, &at(2.0)), Command::Track(_)));
-    // Touchdown at 9 s: still armed until COM_DISARM_LAND (0.5 s) has passed on the ground.
+    // Touchdown at 9 s, thrust cut: landed after LAND_DETECT_TIME (0.3 s), then still armed
+    // until COM_DISARM_LAND (0.5 s) has passed on the ground.
+    f.set_thrust_ratio(0.1);
     assert!(matches!(f.update(9.0, &at(0.0)), Command::Track(_)));
+    assert!(matches!(f.update(9.3, &at(0.0)), Command::Track(_)));
+    assert!(f.landed());
     assert!(matches!(f.update(9.4, &at(0.0)), Command::Track(_)));
+    assert!(matches!(f.update(9.8, &at(0.0)), Command::Track(_)));
     assert!(f.armed());
-    assert!(matches!(f.update(9.5, &at(0.0)), Command::Off));
+    assert!(matches!(f.update(9.9, &at(0.0)), Command::Off));
     assert!(!f.armed());
 }
 
@@ -109,10 +115,14 @@ fn fly(f: &mut Flight, t: &mut f64, m: &mut Measurement, seconds: f64) -> Vec<Ev
                 m.position = r.position;
                 m.velocity = r.velocity;
                 m.euler.z = r.yaw;
+                // In the air the thrust carries the weight; on the ground the loop, pushed
+                // down by the descending reference, cuts it (what the land detector feels).
+                f.set_thrust_ratio(1.0);
                 if m.position.z <= 0.0 {
                     // The ground.
                     m.position.z = 0.0;
                     m.velocity = V3::zeros();
+                    f.set_thrust_ratio(0.1);
                 }
             }
             Command::Off | Command::Attitude { .. } => m.velocity = V3::zeros(),

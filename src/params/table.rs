@@ -211,4 +211,6 @@ parameters! {
     MPC_HTE_RANGE: Real32, 0.5, 0.05, 1.0, "", "Hover-thrust estimate bounded to +- this fraction of the modelled weight";
     // Identity: PX4's MAV_SYS_ID; `autopilot sim --count` sets it to instance + 1 per vehicle.
     MAV_SYS_ID: Int32, 1.0, 1.0, 255.0, "", "MAVLink system id of this vehicle (read at start: a change applies at the next start)";
+    // The attitude feed-forward's limit (a set-point step asks for a rate spike otherwise).
+    ATT_FF_MAX: Real32, 2.0, 0.0, 100.0, "rad/s", "Largest roll/pitch rate feed-forward of the attitude loop (0 = unlimited, the paper's)";
 }

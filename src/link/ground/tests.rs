@@ -236,11 +236,11 @@ impl Rig {
         rig
     }
 
-    /// Steps the pilot at 100 Hz from its current time to 3 s later, standing at `z`.
+    /// Steps the pilot at RATE_LOOP_HZ (1 kHz) from its current time to 3 s later, standing at `z`.
     fn climb(&mut self, z: f64) {
         let t0 = (self.pilot.time() * 1e6).round() as u64;
-        for k in 1..=300u64 {
-            self.pilot.step(t0 + k * 10_000, &at(z));
+        for k in 1..=3000u64 {
+            self.pilot.step(t0 + k * 1000, &at(z));
         }
     }
 

@@ -289,6 +289,7 @@ pub fn landed_state(pilot: &Pilot) -> MavLandedState {
     }
     match pilot.mode() {
         Mode::Takeoff => MavLandedState::MAV_LANDED_STATE_TAKEOFF,
+        Mode::Land if pilot.landed() => MavLandedState::MAV_LANDED_STATE_ON_GROUND,
         Mode::Land => MavLandedState::MAV_LANDED_STATE_LANDING,
         _ => MavLandedState::MAV_LANDED_STATE_IN_AIR,
     }

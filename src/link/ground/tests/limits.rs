@@ -32,13 +32,13 @@ impl Rig {
         self.pilot.set_param(param, value).unwrap();
     }
 
-    /// Steps the pilot for `seconds` at 100 Hz, standing at `z`; the events become outboxes
-    /// the way the runtime drains them.
+    /// Steps the pilot for `seconds` at RATE_LOOP_HZ (1 kHz), standing at `z`; the events
+    /// become outboxes the way the runtime drains them.
     fn fly_for(&mut self, seconds: f64, z: f64) -> Vec<String> {
         let t0 = (self.pilot.time() * 1e6).round() as u64;
         let mut texts_seen = Vec::new();
-        for k in 1..=(seconds * 100.0).round() as u64 {
-            self.pilot.step(t0 + k * 10_000, &at(z));
+        for k in 1..=(seconds * 1000.0).round() as u64 {
+            self.pilot.step(t0 + k * 1000, &at(z));
             let mut out = Outbox::default();
             self.gs.after_step(&mut self.pilot, &mut out);
             texts_seen.extend(texts(&out));
