@@ -552,6 +552,52 @@ mod tests {
         }
     }
 
+    /// The times (µs) at which the position loop sampled over `steps` steps `dt_us` apart,
+    /// holding at 5 m, and the warnings said.
+    fn outer_samples(dt_us: u64, steps: u64) -> (Vec<u64>, Vec<String>) {
+        let mut params = ParamStore::default();
+        params.set(Param::POS_LOOP_HZ, 250.0).unwrap();
+        let mut p = Pilot::new(params, Plan::default());
+        let m = Measurement { position: V3::new(0.0, 0.0, 5.0), ..Default::default() };
+        p.step(0, &m);
+        p.apply(&Action::Arm).unwrap();
+        p.flight.phase = Phase::Hold { target: V3::new(1.0, 0.0, 5.0), yaw: 0.0 };
+        let mut samples = Vec::new();
+        for k in 1..=steps {
+            p.step(k * dt_us, &m);
+            if p.last_outer_usec == Some(k * dt_us) {
+                samples.push(k * dt_us);
+            }
+        }
+        let warnings = p
+            .flight
+            .take_events()
+            .into_iter()
+            .filter_map(|e| match e {
+                Event::Notice { text, warning: true } => Some(text),
+                _ => None,
+            })
+            .collect();
+        (samples, warnings)
+    }
+
+    #[test]
+    fn the_position_loop_samples_in_plant_seconds_and_another_step_rate_is_announced() {
+        // RATE_LOOP_HZ 1000, POS_LOOP_HZ 250, a 1 kHz plant: every 4th step, silently.
+        let (at_1khz, said) = outer_samples(1000, 400);
+        assert_eq!(at_1khz.len(), 100);
+        assert!(at_1khz.windows(2).all(|w| w[1] - w[0] == 4000), "{:?}", &at_1khz[..5]);
+        assert!(said.is_empty(), "{said:?}");
+        // A 250 Hz plant under the same parameters: every step is 4 ms, so every step samples
+        // (a step counter would sample every 16 ms), and one warning names the rates.
+        let (at_250hz, said) = outer_samples(4000, 100);
+        assert_eq!(at_250hz.len(), 100);
+        assert_eq!(said.len(), 1, "{said:?}");
+        assert!(said[0].contains("250 Hz"), "{said:?}");
+        // A 100 Hz plant: every step (10 ms > 4 ms).
+        assert_eq!(outer_samples(10_000, 50).0.len(), 50);
+    }
+
     #[test]
     fn the_loop_rate_cannot_change_while_armed() {
         let mut p = Pilot::new(ParamStore::default(), Plan::default());

@@ -121,7 +121,7 @@ parameters! {
     VEH_GRAVITY: Real32, 9.8, 1.0, 20.0, "m/s^2", "Gravity g (Table 1)";
     // Loop rates, actuator output and airframe (SITL).
     RATE_LOOP_HZ: Int32, 1000.0, 50.0, 100000.0, "Hz", "Rate-loop frequency = HIL lockstep rate asked of the simulator";
-    POS_LOOP_HZ: Int32, 1000.0, 10.0, 100000.0, "Hz", "Position-loop frequency (a divider of the rate loop)";
+    POS_LOOP_HZ: Int32, 1000.0, 10.0, 100000.0, "Hz", "Position-loop frequency: it samples when 1/POS_LOOP_HZ of plant time has passed";
     HIL_ACT_MODE: Int32, 0.0, 0.0, 1.0, "", "HIL_ACTUATOR_CONTROLS content: 0 normalized motors (PX4), 1 wrench u, tau (ideal-wrench plant)";
     MIX_ARM_LEN: Real32, 0.25, 0.01, 10.0, "m", "Mixer: rotor arm length (quad-X)";
     MIX_THR_MAX: Real32, 11.76, 0.01, 1e3, "N", "Mixer: thrust of one rotor at full command";
