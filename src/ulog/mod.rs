@@ -241,6 +241,12 @@ impl FlightLog {
         }
     }
 
+    /// The geodetic origin of the local frame changed (the plant's first fix): global
+    /// positions are logged against it from now on.
+    pub fn set_home(&mut self, home: Home) {
+        self.config.home = home;
+    }
+
     /// True while a log is being written.
     pub fn logging(&self) -> bool {
         self.logging

@@ -151,6 +151,14 @@ impl GroundStation {
         }
     }
 
+    /// Moves the geodetic origin of the local frame (HOME_POSITION, GPS_GLOBAL_ORIGIN and every
+    /// global set point are read against it): the estimator's origin, set by the plant's first
+    /// fix.
+    pub fn set_origin(&mut self, home: Home) {
+        self.home = home;
+        self.plane = home.plane();
+    }
+
     /// The local tangent plane around home.
     pub fn plane(&self) -> &LocalTangentPlane {
         &self.plane
