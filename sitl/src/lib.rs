@@ -9,6 +9,8 @@
 //!   [`scenario`]: the scenario file (the plant's sections plus home, sensors and faults);
 //! * [`world`]: the `SIM_*` parameters (inertia scale, extra w2, wind and gusts, motor
 //!   efficiency, mass) set by the autopilot's ground stations while flying;
+//! * [`profile`]: the plant defaults `--profile` selects (the paper's vehicle, a generic
+//!   small quad);
 //! * [`pacing`]: wall-clock pacing at `--speed N`; [`truth_log`]: the ground-truth CSV.
 //!
 //! The wire contract itself (actuator encoding, frames, geodesy, datagram parsing, ports) is
@@ -19,6 +21,7 @@ pub mod faults;
 pub mod link;
 pub mod ned_truth;
 pub mod pacing;
+pub mod profile;
 pub mod scenario;
 pub mod sensors;
 pub mod sim;

@@ -359,8 +359,12 @@ impl LockstepServer {
         if let Some(gps) = m.gps {
             self.tx.push(&MavMessage::HIL_GPS(gps));
         }
-        self.tx.push(&MavMessage::HIL_STATE_QUATERNION(m.state));
-        self.tx.push(&MavMessage::ODOMETRY(m.odometry));
+        if let Some(state) = m.state {
+            self.tx.push(&MavMessage::HIL_STATE_QUATERNION(state));
+        }
+        if let Some(odometry) = m.odometry {
+            self.tx.push(&MavMessage::ODOMETRY(odometry));
+        }
         if let Some(battery) = m.battery {
             self.tx.push(&MavMessage::BATTERY_STATUS(battery));
         }

@@ -1,9 +1,10 @@
 //! `sitl`: the plant process. A MAVLink HIL lockstep server on UDP (see `sitl/README.md`).
 //!
 //! ```text
-//! sitl [--scenario FILE] [--seed N] [--instance N | --bind ADDR] [--rate HZ] [--speed N|max]
+//! sitl [--profile paper|generic] [--scenario FILE] [--seed N] [--instance N | --bind ADDR] [--rate HZ] [--speed N|max]
 //!      [--timeout-ms MS] [--peer-timeout-ms MS] [--max-time S] [--log FILE] [--cpu N]
 //!      [--battery-capacity MAH] [--battery-cells N] [--battery-start FRACTION]
+//!      [--state-messages] [--state-rates-flu]
 //! ```
 
 use anyhow::Context;
@@ -12,8 +13,8 @@ use hil::ports::sim_port;
 use hil::transport::pin_to_cpu;
 use sitl::link::{note, LinkConfig, LockstepServer};
 use sitl::pacing::Speed;
+use sitl::profile::Profile;
 use sitl::sim::Simulation;
-use sitl::Scenario;
 use std::io::Write;
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -25,6 +26,16 @@ use std::time::Duration;
 #[derive(Parser, Debug)]
 #[command(name = "sitl", version)]
 struct Cli {
+    /// Plant defaults: `paper` (2.4 kg, 1 kHz, truth messages) or `generic` (1.0 kg small quad,
+    /// quadratic thrust, 250 Hz, only HIL_SENSOR and HIL_GPS; `sitl/scenarios/generic.toml`).
+    #[arg(long, value_enum, default_value_t = Profile::Paper, value_name = "NAME")]
+    profile: Profile,
+    /// Also send HIL_STATE_QUATERNION and ODOMETRY (the truth) every step.
+    #[arg(long)]
+    state_messages: bool,
+    /// HIL_STATE_QUATERNION's body rates in FLU (q and r negated), the frame bug of some plants.
+    #[arg(long)]
+    state_rates_flu: bool,
     /// Scenario TOML (default: rotors, ground, at rest at the origin, noise on).
     #[arg(long, value_name = "FILE")]
     scenario: Option<PathBuf>,
@@ -37,9 +48,10 @@ struct Cli {
     /// Listen address, overrides --instance (port 0: any free port, printed on stdout).
     #[arg(long, value_name = "ADDR")]
     bind: Option<SocketAddr>,
-    /// Lockstep rate, Hz; 1e6 / rate must be a whole number of microseconds.
-    #[arg(long, default_value_t = 1000, value_name = "HZ")]
-    rate: u32,
+    /// Lockstep rate, Hz (default: the profile's or scenario's, 1000 or 250); 1e6 / rate must be
+    /// a whole number of microseconds.
+    #[arg(long, value_name = "HZ")]
+    rate: Option<u32>,
     /// Simulated seconds per wall second, or `max` for no sleeping.
     #[arg(long, default_value = "1", value_name = "N|max")]
     speed: Speed,
@@ -89,9 +101,12 @@ fn main() -> anyhow::Result<()> {
         pin_to_cpu(cpu).with_context(|| format!("--cpu {cpu}"))?;
     }
     let mut scenario = match &cli.scenario {
-        Some(path) => Scenario::load(path)?,
-        None => Scenario::sitl_default(),
+        Some(path) => cli.profile.load(path)?,
+        None => cli.profile.scenario(),
     };
+    scenario.lockstep.state_messages |= cli.state_messages;
+    scenario.lockstep.state_rates_flu |= cli.state_rates_flu;
+    let rate = cli.rate.unwrap_or(scenario.lockstep.rate_hz);
     if let Some(seed) = cli.seed {
         scenario.plant.seed = seed;
     }
@@ -102,7 +117,7 @@ fn main() -> anyhow::Result<()> {
     if let Err((field, why)) = battery.check() {
         anyhow::bail!("battery {field} {why} (--battery-capacity, --battery-cells, --battery-start)");
     }
-    let sim = Simulation::new(&scenario, scenario.plant.initial_state_or_zero(), cli.rate)?;
+    let sim = Simulation::new(&scenario, scenario.plant.initial_state_or_zero(), rate)?;
     let (dt_us, substeps) = (sim.dt_us(), sim.substeps());
     let bind = match cli.bind {
         Some(addr) => addr,
@@ -136,7 +151,7 @@ fn main() -> anyhow::Result<()> {
         "sitl: listening on {} (scenario {:?}, rate {} Hz, dt {} us, {} substeps, speed {}, timeout {} ms, battery {} mAh {}S at {:.1} %)",
         server.local_addr()?,
         scenario.plant.name,
-        cli.rate,
+        rate,
         dt_us,
         substeps,
         speed,

@@ -20,11 +20,17 @@
 //! capacity_mah = 5000
 //! cells = 4
 //! start_charge = 1.0
+//! [lockstep]                     # see `Lockstep`; these are the defaults
+//! rate_hz = 1000
+//! state_messages = true
+//! state_rates_flu = false
 //! ```
 //!
-//! The file is read once as a TOML table; `home`, `sensors`, `faults` and `battery` are taken out and
-//! parsed here, the rest goes to [`plant::Scenario`], which refuses unknown keys. Errors name
-//! the offending field.
+//! The file is read once as a TOML table; `home`, `sensors`, `faults`, `battery` and
+//! `lockstep` are taken out and parsed here, the rest goes to [`plant::Scenario`], which
+//! refuses unknown keys. Errors name the offending field. [`Scenario::from_toml_over`] reads a
+//! file over a base (a profile, `crate::profile`): tables merge key by key, any other value of
+//! the file replaces the base's.
 
 use crate::faults::{self, Fault};
 use crate::sensors::SensorConfig;
@@ -33,6 +39,7 @@ use plant::battery::BatteryParams;
 use plant::scenario::{finite, invalid};
 use plant::ScenarioError;
 use serde::de::DeserializeOwned;
+use serde::Deserialize;
 use std::path::Path;
 
 /// A scenario of the plant process.
@@ -48,10 +55,45 @@ pub struct Scenario {
     pub faults: Vec<Fault>,
     /// The flight battery.
     pub battery: BatteryParams,
+    /// Lockstep rate and which truth messages go out each step.
+    pub lockstep: Lockstep,
+}
+
+/// The `[lockstep]` section: the default step rate and the message set.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Lockstep {
+    /// Steps per second of simulated time when `--rate` is not given; 1e6 / rate must be whole
+    /// microseconds.
+    pub rate_hz: u32,
+    /// Send the truth, HIL_STATE_QUATERNION and ODOMETRY, every step (off: only HIL_SENSOR and
+    /// HIL_GPS, as most PX4-interface plants).
+    pub state_messages: bool,
+    /// Body rates of HIL_STATE_QUATERNION in FLU, i.e. q and r negated against the gyro (the
+    /// frame bug of some plants; ODOMETRY stays FRD).
+    pub state_rates_flu: bool,
+}
+
+impl Default for Lockstep {
+    fn default() -> Self {
+        Self { rate_hz: 1000, state_messages: true, state_rates_flu: false }
+    }
 }
 
 /// The keys this module reads; every other key belongs to the plant.
-const OWN_KEYS: [&str; 4] = ["home", "sensors", "faults", "battery"];
+const OWN_KEYS: [&str; 5] = ["home", "sensors", "faults", "battery", "lockstep"];
+
+/// `over` merged into `base`: tables key by key, any other value replaces the base's.
+fn merge(base: &mut toml::Table, over: toml::Table) {
+    for (key, value) in over {
+        match (base.get_mut(&key), value) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge(b, o),
+            (_, value) => {
+                base.insert(key, value);
+            }
+        }
+    }
+}
 
 fn section<T: DeserializeOwned + Default>(
     table: &mut toml::Table,
@@ -70,24 +112,37 @@ fn section<T: DeserializeOwned + Default>(
 impl Scenario {
     /// Parses and validates TOML text; `origin` names the source in errors.
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, ScenarioError> {
+        Self::from_toml_over("", text, origin)
+    }
+
+    /// Parses and validates TOML `text` over the TOML `base` (tables merged key by key);
+    /// `origin` names the file in errors.
+    pub fn from_toml_over(base: &str, text: &str, origin: &str) -> Result<Self, ScenarioError> {
         let parse = |e: toml::de::Error| ScenarioError::Parse { path: origin.into(), message: e.to_string() };
-        let mut table: toml::Table = toml::from_str(text).map_err(parse)?;
+        let mut table: toml::Table = toml::from_str(base).map_err(parse)?;
+        merge(&mut table, toml::from_str(text).map_err(parse)?);
         let home = section(&mut table, OWN_KEYS[0], origin)?;
         let sensors = section(&mut table, OWN_KEYS[1], origin)?;
         let faults = section(&mut table, OWN_KEYS[2], origin)?;
         let battery = section(&mut table, OWN_KEYS[3], origin)?;
+        let lockstep = section(&mut table, OWN_KEYS[4], origin)?;
         let plant: plant::Scenario = toml::Value::Table(table).try_into().map_err(parse)?;
         plant.validate()?;
-        let s = Self { plant, home, sensors, faults, battery };
+        let s = Self { plant, home, sensors, faults, battery, lockstep };
         s.validate_own()?;
         Ok(s)
     }
 
     /// Reads, parses and validates a scenario file.
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
+        Self::load_over("", path)
+    }
+
+    /// Reads a scenario file over the TOML `base` ([`Scenario::from_toml_over`]).
+    pub fn load_over(base: &str, path: &Path) -> Result<Self, ScenarioError> {
         let text = std::fs::read_to_string(path)
             .map_err(|source| ScenarioError::Io { path: path.display().to_string(), source })?;
-        Self::from_toml_str(&text, &path.display().to_string())
+        Self::from_toml_over(base, &text, &path.display().to_string())
     }
 
     /// The scenario when no file is given: the plant's ground start (`plant::Scenario::sitl_default`),
@@ -126,6 +181,12 @@ impl Scenario {
             return Err(invalid("sensors.gps_rate_hz", format!("must be in [1, 50] Hz, got {}", s.gps_rate_hz)));
         }
         faults::validate(&self.faults)?;
+        if self.lockstep.rate_hz == 0 || 1_000_000 % self.lockstep.rate_hz != 0 {
+            return Err(invalid(
+                "lockstep.rate_hz",
+                format!("1e6 / {} must be whole microseconds", self.lockstep.rate_hz),
+            ));
+        }
         self.battery.check().map_err(|(field, reason)| invalid(format!("battery.{field}"), reason))
     }
 }
@@ -184,5 +245,17 @@ mod tests {
         assert!(err("[battery]\ncells = 20").contains("battery.cells"));
         assert!(err("[battery]\nstart_charge = nan").contains("battery.start_charge"));
         assert!(err("[battery]\nvolts = 3").contains("volts"));
+        assert!(err("[lockstep]\nrate_hz = 3").contains("lockstep.rate_hz"));
+        assert!(err("[lockstep]\nstate = false").contains("state"));
+    }
+
+    #[test]
+    fn a_file_over_a_base_overrides_key_by_key() {
+        let base = "seed = 3\n[vehicle]\nmass = 1.0\ninertia = [0.01, 0.01, 0.02]\n[lockstep]\nrate_hz = 250\nstate_messages = false\n";
+        let s = Scenario::from_toml_over(base, "[vehicle]\nmass = 1.5\n[lockstep]\nstate_messages = true\n", "test")
+            .unwrap();
+        assert_eq!((s.plant.seed, s.plant.vehicle.mass, s.plant.vehicle.inertia), (3, 1.5, [0.01, 0.01, 0.02]));
+        assert_eq!(s.lockstep, Lockstep { rate_hz: 250, state_messages: true, state_rates_flu: false });
+        assert_eq!(Scenario::from_toml_str("", "test").unwrap().lockstep, Lockstep::default());
     }
 }

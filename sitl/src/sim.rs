@@ -16,7 +16,7 @@ use crate::faults::{
     effects_at, Fault, FaultEffects, Injected, SensorFailure, GARBAGE_ACCEL_SIGMA, GARBAGE_GYRO_SIGMA,
 };
 use crate::ned_truth::NedTruth;
-use crate::scenario::Scenario;
+use crate::scenario::{Lockstep, Scenario};
 use crate::sensors::SensorSuite;
 use crate::world::World;
 use hil::sim_params::{truth_message, SimParam};
@@ -45,12 +45,13 @@ pub fn step_micros(rate_hz: u32) -> Result<u64, RateError> {
     }
 }
 
-/// The messages of one lockstep step, in send order, HIL_GPS and BATTERY_STATUS when due.
+/// The messages of one lockstep step, in send order, HIL_GPS and BATTERY_STATUS when due,
+/// the truth (HIL_STATE_QUATERNION, ODOMETRY) when the scenario's `[lockstep]` sends it.
 #[derive(Clone, Debug)]
 pub struct StepMessages {
     pub gps: Option<HIL_GPS_DATA>,
-    pub state: HIL_STATE_QUATERNION_DATA,
-    pub odometry: ODOMETRY_DATA,
+    pub state: Option<HIL_STATE_QUATERNION_DATA>,
+    pub odometry: Option<ODOMETRY_DATA>,
     pub battery: Option<BATTERY_STATUS_DATA>,
     /// The truth report: inertia and w2(t) at t_k.
     pub truth: DEBUG_FLOAT_ARRAY_DATA,
@@ -87,6 +88,8 @@ pub struct Simulation {
     last_gps_slot: Option<u64>,
     battery: Battery,
     last_battery_slot: Option<u64>,
+    /// Which truth messages go out, and in which frame HIL_STATE_QUATERNION's rates are.
+    lockstep: Lockstep,
 }
 
 impl Simulation {
@@ -118,6 +121,7 @@ impl Simulation {
             last_gps_slot: None,
             battery: Battery::new(scenario.battery),
             last_battery_slot: None,
+            lockstep: scenario.lockstep,
         };
         sim.apply_faults();
         Ok(sim)
@@ -273,10 +277,20 @@ impl Simulation {
         let mut sensor = self.sensors.hil_sensor(t_us, &truth);
         self.corrupt(&mut sensor);
         let (inertia, w2) = (self.plant.inertia(), self.plant.disturbance(self.time()));
+        let (state, odometry) = if self.lockstep.state_messages {
+            let mut state = self.sensors.hil_state_quaternion(t_us, &truth);
+            if self.lockstep.state_rates_flu {
+                // FRD → FLU: (p, −q, −r).
+                (state.pitchspeed, state.yawspeed) = (-state.pitchspeed, -state.yawspeed);
+            }
+            (Some(state), Some(self.sensors.odometry(t_us, &truth)))
+        } else {
+            (None, None)
+        };
         StepMessages {
             gps: if self.gps_due() { Some(self.sensors.hil_gps(t_us, &truth)) } else { None },
-            state: self.sensors.hil_state_quaternion(t_us, &truth),
-            odometry: self.sensors.odometry(t_us, &truth),
+            state,
+            odometry,
             battery: if self.battery_due() { Some(battery_status(&self.battery)) } else { None },
             truth: truth_message(t_us, inertia.into(), w2.into()),
             sensor,
@@ -463,6 +477,38 @@ mod tests {
             due
         });
         assert!(gps_back);
+    }
+
+    /// The messages after `steps` steps of a spin about all three axes (rates FLU (0.3, 0.2, 0.1)).
+    fn spinning(lockstep: Lockstep) -> StepMessages {
+        let mut s = scenario();
+        s.plant.ground = false;
+        s.lockstep = lockstep;
+        let x0 = PlantState { rates: Vector3::new(0.3, 0.2, 0.1), ..PlantState::default() };
+        let mut sim = Simulation::new(&s, x0, 1000).unwrap();
+        sim.messages();
+        sim.advance(ActuatorInput::Motors(Vector4::zeros()));
+        sim.messages()
+    }
+
+    #[test]
+    fn the_truth_messages_follow_the_lockstep_section_and_flu_rates_negate_q_and_r() {
+        let on = Lockstep::default();
+        let m = spinning(on);
+        let (state, odometry) = (m.state.expect("state on"), m.odometry.expect("odometry on"));
+        let gyro = [m.sensor.xgyro, m.sensor.ygyro, m.sensor.zgyro];
+        assert!(gyro[1] < -0.1 && gyro[2] < -0.05, "FRD gyro {gyro:?}");
+        assert_eq!([state.rollspeed, state.pitchspeed, state.yawspeed], gyro, "FRD, as the gyro");
+        assert_eq!([odometry.rollspeed, odometry.pitchspeed, odometry.yawspeed], gyro);
+        let flu = spinning(Lockstep { state_rates_flu: true, ..on });
+        let state = flu.state.expect("state on");
+        let gyro = [flu.sensor.xgyro, flu.sensor.ygyro, flu.sensor.zgyro];
+        assert_eq!([state.rollspeed, state.pitchspeed, state.yawspeed], [gyro[0], -gyro[1], -gyro[2]]);
+        let odometry = flu.odometry.expect("odometry on");
+        assert_eq!([odometry.rollspeed, odometry.pitchspeed, odometry.yawspeed], gyro, "ODOMETRY stays FRD");
+        let off = spinning(Lockstep { state_messages: false, ..on });
+        assert!(off.state.is_none() && off.odometry.is_none());
+        assert!(off.gps.is_none() && off.battery.is_none(), "step 1: neither is due");
     }
 
     #[test]

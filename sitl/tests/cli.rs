@@ -161,3 +161,34 @@ fn battery_flags_are_range_checked_and_shown_at_start() {
     child.wait().unwrap();
     assert!(line.contains("battery 2200 mAh 3S at 20.0 %"), "{line}");
 }
+
+/// The first `n` steps of a plant started with `args`, answered with idle motors.
+fn first_steps(args: &[&str], n: usize) -> Vec<common::Step> {
+    let (mut child, addr) = spawn(args);
+    let mut ap = FakeAutopilot::new(addr);
+    ap.heartbeat(false);
+    let steps = (0..n)
+        .map(|_| {
+            let step = ap.recv_step();
+            ap.answer_motors(step.time_usec(), [0.0; 4], false);
+            step
+        })
+        .collect();
+    child.kill().unwrap();
+    child.wait().unwrap();
+    steps
+}
+
+#[test]
+fn the_generic_profile_steps_at_250_hz_with_only_sensor_and_gps_unless_told() {
+    let plain = first_steps(&["--profile", "generic"], 3);
+    assert_eq!(plain.iter().map(|s| s.time_usec()).collect::<Vec<_>>(), vec![0, 4000, 8000]);
+    assert!(plain[0].gps.is_some() && plain[0].battery.is_some());
+    assert!(plain.iter().all(|s| s.state.is_none() && s.odometry.is_none()), "no truth messages");
+    let told = first_steps(&["--profile", "generic", "--state-messages", "--rate", "500"], 2);
+    assert_eq!(told[1].time_usec(), 2000, "--rate overrides the profile");
+    assert!(told.iter().all(|s| s.state.is_some() && s.odometry.is_some()));
+    let paper = first_steps(&[], 2);
+    assert_eq!(paper[1].time_usec(), 1000);
+    assert!(paper.iter().all(|s| s.state.is_some() && s.odometry.is_some()), "the paper profile sends the truth");
+}

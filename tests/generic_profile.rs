@@ -1,0 +1,237 @@
+//! The autopilot flies the generic plant profile (`sitl --profile generic`: a 1.0 kg small
+//! quad, thrust quadratic in the command, 250 Hz lockstep) with each of the shipped parameter
+//! files `params/generic_{ecaa,new,pid}.params`: take-off to 5 m, hover, a 10 m goto with a
+//! 90° yaw change, land and disarm. Instances 120-122 (plant ports 4680-4682); a ground
+//! station on a free UDP port (`--gcs`) sees the HEARTBEATs.
+//!
+//! The plant sends the truth (`--state-messages`) for now: [`Sensing::Truth`]. Flights on
+//! HIL_SENSOR and HIL_GPS alone are [`Sensing::Sensors`], which drops that flag: set
+//! `GENERIC_SENSING=sensors` in the environment, or change [`SENSING`].
+
+mod common;
+
+use common::*;
+use hil::datagram::parse_datagram;
+use mavlink::dialects::common::{MavMessage, MavModeFlag};
+use std::net::UdpSocket;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+
+/// Columns of the plant's truth log: t, x, y, z, vx, vy, vz, phi, theta, psi, p, q, r.
+const T: usize = 0;
+const X: usize = 1;
+const Y: usize = 2;
+const Z: usize = 3;
+const VX: usize = 4;
+const PSI: usize = 9;
+/// Column of the total thrust in the autopilot's step log.
+const THRUST: usize = 13;
+
+/// Take-off altitude, m.
+const ALTITUDE: f64 = 5.0;
+/// Hover window [start, end), s: from 10 s after the take-off climb (1 m/s) ends.
+const HOVER: (f64, f64) = (15.0, 25.0);
+/// When the goto starts and where it goes (paper frame, NWU), and the yaw it asks, rad.
+const GOTO_TIME: f64 = 25.0;
+const GOTO: [f64; 3] = [10.0, 0.0, ALTITUDE];
+const GOTO_YAW: f64 = std::f64::consts::FRAC_PI_2;
+/// When the landing starts, and the end of the flight, s.
+const LAND_TIME: f64 = 45.0;
+const END_TIME: f64 = 60.0;
+
+/// Hover: largest distance from the hover point, m.
+const HOVER_MAX: f64 = 0.05;
+/// Goto: arrival radius at the landing time, m; settle radius for the settle time, m.
+const ARRIVAL_RADIUS: f64 = 0.10;
+/// Goto: largest yaw error at the landing time, rad (1°).
+const YAW_TOLERANCE: f64 = 0.0175;
+/// Landed: highest altitude at the end, m.
+const GROUND: f64 = 0.05;
+
+/// What the autopilot measures the state with.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Sensing {
+    /// The plant also sends HIL_STATE_QUATERNION and ODOMETRY (`--state-messages`).
+    Truth,
+    /// Only HIL_SENSOR and HIL_GPS, the generic profile's own message set.
+    Sensors,
+}
+
+/// How these flights measure the state unless `GENERIC_SENSING` says otherwise.
+const SENSING: Sensing = Sensing::Truth;
+
+/// [`SENSING`], or `GENERIC_SENSING=truth|sensors`.
+fn sensing() -> Sensing {
+    match std::env::var("GENERIC_SENSING").as_deref() {
+        Ok("sensors") => Sensing::Sensors,
+        Ok("truth") => Sensing::Truth,
+        _ => SENSING,
+    }
+}
+
+/// Figures of one flight.
+#[derive(Debug)]
+struct Figures {
+    hover_rms: f64,
+    hover_max: f64,
+    /// Largest excursion past the goto's target along x, m.
+    overshoot: f64,
+    /// From the goto's start to the last time the vehicle was outside the arrival radius, s.
+    settle: f64,
+    /// Distance from the target and yaw at the landing time.
+    arrival: f64,
+    yaw: f64,
+    final_z: f64,
+    final_speed: f64,
+    /// Thrust of the last 2 s of the autopilot's log, largest.
+    final_thrust: f64,
+    /// HEARTBEATs seen: (any armed, the last one armed).
+    armed_seen: bool,
+    last_armed: Option<bool>,
+}
+
+fn plan() -> String {
+    format!(
+        "[[step]]\ntime = 0.0\naction = \"arm\"\n[[step]]\ntime = 0.0\naction = \"takeoff\"\naltitude = {ALTITUDE}\n\
+         [[step]]\ntime = {GOTO_TIME}\naction = \"goto\"\nposition = {GOTO:?}\nyaw = {GOTO_YAW}\n\
+         [[step]]\ntime = {LAND_TIME}\naction = \"land\"\n"
+    )
+}
+
+/// Collects the armed flag of every HEARTBEAT arriving on `socket` until `stop`.
+fn listen(socket: UdpSocket, stop: Arc<AtomicBool>) -> std::thread::JoinHandle<Vec<bool>> {
+    socket.set_read_timeout(Some(Duration::from_millis(20))).unwrap();
+    std::thread::spawn(move || {
+        let mut armed = Vec::new();
+        let mut buf = [0u8; 65536];
+        loop {
+            match socket.recv_from(&mut buf) {
+                Ok((n, _)) => {
+                    for (_, m) in parse_datagram(&buf[..n]).frames {
+                        if let MavMessage::HEARTBEAT(h) = m {
+                            armed.push(h.base_mode.contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED));
+                        }
+                    }
+                }
+                Err(_) if stop.load(Ordering::Relaxed) => return armed,
+                Err(_) => {}
+            }
+        }
+    })
+}
+
+/// Flies the plan with `params` against `sitl --profile generic` on `instance`.
+fn fly(name: &str, params: &str, instance: u16, sensing: Sensing) -> Figures {
+    let dir = scratch(name);
+    let (plan_file, truth, steps) = (dir.join("plan.toml"), dir.join("truth.csv"), dir.join("steps.csv"));
+    std::fs::write(&plan_file, plan()).unwrap();
+    let gcs = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let gcs_addr = gcs.local_addr().unwrap().to_string();
+    let stop = Arc::new(AtomicBool::new(false));
+    let listener = listen(gcs, Arc::clone(&stop));
+    let params = repo().join("params").join(params);
+    let (instance, end) = (instance.to_string(), END_TIME.to_string());
+    let mut args = vec![
+        "--instance",
+        &instance,
+        "--params",
+        params.to_str().unwrap(),
+        "--plan",
+        plan_file.to_str().unwrap(),
+        "--speed",
+        "max",
+        "--max-time",
+        &end,
+        "--plant-log",
+        truth.to_str().unwrap(),
+        "--log",
+        steps.to_str().unwrap(),
+        "--gcs",
+        &gcs_addr,
+        "--sitl-arg=--profile=generic",
+    ];
+    if sensing == Sensing::Truth {
+        args.push("--sitl-arg=--state-messages");
+    }
+    let (out, _) = run_sim_in(&dir, Duration::from_secs(180), &args);
+    assert!(out.contains("generic small quad") && out.contains("rate 250 Hz"), "the generic plant at 250 Hz: {out}");
+    std::thread::sleep(Duration::from_millis(100));
+    stop.store(true, Ordering::Relaxed);
+    let heartbeats = listener.join().unwrap();
+    figures(&read_csv(&truth), &read_csv(&steps), &heartbeats)
+}
+
+fn distance(r: &[f64], p: [f64; 3]) -> f64 {
+    ((r[X] - p[0]).powi(2) + (r[Y] - p[1]).powi(2) + (r[Z] - p[2]).powi(2)).sqrt()
+}
+
+fn figures(rows: &[Vec<f64>], steps: &[Vec<f64>], heartbeats: &[bool]) -> Figures {
+    assert!(rows.last().unwrap()[T] >= END_TIME - 0.01, "the flight ran {END_TIME} s");
+    let hover: Vec<f64> =
+        rows.iter().filter(|r| (HOVER.0..HOVER.1).contains(&r[T])).map(|r| distance(r, [0.0, 0.0, ALTITUDE])).collect();
+    let hover_rms = (hover.iter().map(|e| e * e).sum::<f64>() / hover.len() as f64).sqrt();
+    let goto: Vec<&Vec<f64>> = rows.iter().filter(|r| (GOTO_TIME..LAND_TIME).contains(&r[T])).collect();
+    let outside = goto.iter().rev().find(|r| distance(r, GOTO) >= ARRIVAL_RADIUS).map_or(GOTO_TIME, |r| r[T]);
+    let at_land = goto.last().unwrap();
+    let last = rows.last().unwrap();
+    let t_end = steps.last().unwrap()[T];
+    Figures {
+        hover_rms,
+        hover_max: hover.iter().copied().fold(0.0, f64::max),
+        overshoot: goto.iter().map(|r| r[X] - GOTO[0]).fold(f64::MIN, f64::max),
+        settle: outside - GOTO_TIME,
+        arrival: distance(at_land, GOTO),
+        yaw: at_land[PSI],
+        final_z: last[Z],
+        final_speed: (last[VX].powi(2) + last[VX + 1].powi(2) + last[VX + 2].powi(2)).sqrt(),
+        final_thrust: steps.iter().filter(|r| r[T] >= t_end - 2.0).map(|r| r[THRUST].abs()).fold(0.0, f64::max),
+        armed_seen: heartbeats.iter().any(|&a| a),
+        last_armed: heartbeats.last().copied(),
+    }
+}
+
+fn flies_the_generic_quad(law: &str, instance: u16) {
+    let params = format!("generic_{law}.params");
+    let f = fly(&format!("generic-{law}"), &params, instance, sensing());
+    println!(
+        "generic {law} ({:?}): hover rms {:.2} mm, max {:.2} mm; goto overshoot {:.1} mm, settle ({} m) {:.2} s, \
+         arrival {:.1} mm, yaw {:.3} deg; end z {:.3} m, speed {:.3} m/s, thrust {}, heartbeats armed {} last {:?}",
+        sensing(),
+        f.hover_rms * 1e3,
+        f.hover_max * 1e3,
+        f.overshoot * 1e3,
+        ARRIVAL_RADIUS,
+        f.settle,
+        f.arrival * 1e3,
+        f.yaw.to_degrees(),
+        f.final_z,
+        f.final_speed,
+        f.final_thrust,
+        f.armed_seen,
+        f.last_armed
+    );
+    assert!(f.hover_max < HOVER_MAX, "{law}: hover error up to {} m", f.hover_max);
+    assert!(f.overshoot < ARRIVAL_RADIUS, "{law}: goto overshoot {} m", f.overshoot);
+    assert!(f.settle < 12.0, "{law}: the goto settles within {ARRIVAL_RADIUS} m after {} s", f.settle);
+    assert!(f.arrival < ARRIVAL_RADIUS, "{law}: {} m from the target at {LAND_TIME} s", f.arrival);
+    assert!((f.yaw - GOTO_YAW).abs() < YAW_TOLERANCE, "{law}: yaw {} deg", f.yaw.to_degrees());
+    assert!(f.final_z < GROUND && f.final_speed < 0.01, "{law}: on the ground at rest, z {}", f.final_z);
+    assert_eq!(f.final_thrust, 0.0, "{law}: the motors are stopped");
+    assert!(f.armed_seen && f.last_armed == Some(false), "{law}: armed, then disarmed ({:?})", f.last_armed);
+}
+
+#[test]
+fn ecaa_flies_the_generic_quad() {
+    flies_the_generic_quad("ecaa", 120);
+}
+
+#[test]
+fn the_new_scheme_flies_the_generic_quad() {
+    flies_the_generic_quad("new", 121);
+}
+
+#[test]
+fn pid_flies_the_generic_quad() {
+    flies_the_generic_quad("pid", 122);
+}
