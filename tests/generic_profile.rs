@@ -168,6 +168,10 @@ fn distance(r: &[f64], p: [f64; 3]) -> f64 {
 
 fn figures(rows: &[Vec<f64>], steps: &[Vec<f64>], heartbeats: &[bool]) -> Figures {
     assert!(rows.last().unwrap()[T] >= END_TIME - 0.01, "the flight ran {END_TIME} s");
+    assert!(
+        !steps.is_empty(),
+        "the autopilot flew no step: it had no state (without the truth it needs its sensor estimator)"
+    );
     let hover: Vec<f64> =
         rows.iter().filter(|r| (HOVER.0..HOVER.1).contains(&r[T])).map(|r| distance(r, [0.0, 0.0, ALTITUDE])).collect();
     let hover_rms = (hover.iter().map(|e| e * e).sum::<f64>() / hover.len() as f64).sqrt();
@@ -234,4 +238,41 @@ fn the_new_scheme_flies_the_generic_quad() {
 #[test]
 fn pid_flies_the_generic_quad() {
     flies_the_generic_quad("pid", 122);
+}
+
+#[test]
+fn the_parameter_files_model_the_generic_airframe() {
+    use autopilot::params::{file, Param, ParamStore};
+    let text = std::fs::read_to_string(repo().join("sitl/scenarios/generic.toml")).unwrap();
+    let plant: toml::Table = toml::from_str(&text).unwrap();
+    let key = |path: &[&str]| -> f64 {
+        let (last, tables) = path.split_last().unwrap();
+        let t = tables.iter().fold(&plant, |t, k| t[*k].as_table().unwrap());
+        t[*last].as_float().or(t[*last].as_integer().map(|i| i as f64)).unwrap()
+    };
+    let inertia: Vec<f64> =
+        plant["vehicle"]["inertia"].as_array().unwrap().iter().map(|v| v.as_float().unwrap()).collect();
+    let model = [
+        (Param::VEH_MASS, key(&["vehicle", "mass"])),
+        (Param::VEH_DRAG, key(&["vehicle", "drag"])),
+        (Param::AC_I_X, inertia[0]),
+        (Param::AC_I_Y, inertia[1]),
+        (Param::AC_I_Z, inertia[2]),
+        (Param::MIX_ARM_LEN, key(&["actuator", "rotors", "arm_length"])),
+        (Param::MIX_THR_MAX, key(&["actuator", "rotors", "max_thrust"])),
+        (Param::MIX_YAW_KM, key(&["actuator", "rotors", "yaw_moment_ratio"])),
+        (Param::THR_MDL_FAC, key(&["actuator", "rotors", "thrust_model_factor"])),
+        (Param::RATE_LOOP_HZ, key(&["lockstep", "rate_hz"])),
+        (Param::POS_LOOP_HZ, key(&["lockstep", "rate_hz"])),
+        (Param::HIL_ACT_MODE, 0.0),
+    ];
+    for (law, rate_ctrl) in [("ecaa", 1.0), ("new", 2.0), ("pid", 0.0)] {
+        let mut store = ParamStore::default();
+        file::load(&mut store, &repo().join(format!("params/generic_{law}.params"))).unwrap();
+        assert_eq!(store.get(Param::RATE_CTRL), rate_ctrl, "{law}");
+        for (p, v) in model {
+            // The store holds REAL32 values.
+            assert_eq!(store.get(p), f64::from(v as f32), "{law}: {p:?}");
+        }
+    }
 }
