@@ -1,8 +1,9 @@
 //! `sitl`: the plant process. A MAVLink HIL lockstep server on UDP (see `sitl/README.md`).
 //!
 //! ```text
-//! sitl [--profile paper|generic] [--scenario FILE] [--seed N] [--instance N | --bind ADDR] [--rate HZ] [--speed N|max]
-//!      [--timeout-ms MS] [--peer-timeout-ms MS] [--max-time S] [--log FILE] [--cpu N]
+//! sitl [--profile paper|generic] [--scenario FILE] [--seed N] [--instance N | --bind ADDR]
+//!      [--rate HZ] [--speed N|max] [--timeout-ms MS] [--peer-timeout-ms MS] [--max-time S]
+//!      [--log FILE] [--cpu N]
 //!      [--battery-capacity MAH] [--battery-cells N] [--battery-start FRACTION]
 //!      [--state-messages] [--state-rates-flu]
 //! ```
@@ -36,7 +37,7 @@ struct Cli {
     /// HIL_STATE_QUATERNION's body rates in FLU (q and r negated), the frame bug of some plants.
     #[arg(long)]
     state_rates_flu: bool,
-    /// Scenario TOML (default: rotors, ground, at rest at the origin, noise on).
+    /// Scenario TOML (default: the profile's; `generic` reads the file over its own, key by key).
     #[arg(long, value_name = "FILE")]
     scenario: Option<PathBuf>,
     /// Noise seed, overriding the scenario's `seed`.
