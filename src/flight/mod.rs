@@ -451,7 +451,11 @@ impl Flight {
     pub fn update(&mut self, t: f64, m: &Measurement) -> Command {
         self.now = t;
         let command = self.advance(t, m);
-        self.land.update(t, m, !matches!(command, Command::Off));
+        let descent_lag = match &command {
+            Command::Track(r) if r.velocity.z < 0.0 => m.position.z - r.position.z,
+            _ => 0.0,
+        };
+        self.land.update(t, m, !matches!(command, Command::Off), descent_lag);
         self.check_fence(m);
         self.check_data_link(t, m);
         self.check_failsafe_landing(t, m);
