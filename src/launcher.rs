@@ -22,6 +22,8 @@ pub struct PlantOptions {
     /// Pin the plant to this CPU and let it spin for the answer (the autopilot's lockstep
     /// thread is on another CPU).
     pub cpu: Option<usize>,
+    /// The HIL link over TCP (`sitl --tcp`) instead of UDP.
+    pub tcp: bool,
     /// More arguments for the plant (`--sitl-arg`), after the ones above.
     pub extra_args: Vec<String>,
 }
@@ -190,6 +192,9 @@ pub fn spawn_plant(o: &PlantOptions) -> anyhow::Result<Child> {
     if let Some(cpu) = o.cpu {
         cmd.arg("--cpu").arg(cpu.to_string()).args(["--spin", "always"]);
     }
+    if o.tcp {
+        cmd.arg("--tcp");
+    }
     cmd.args(&o.extra_args);
     cmd.stdin(Stdio::null());
     die_with_parent(&mut cmd);
@@ -302,6 +307,7 @@ mod tests {
             log: Some(PathBuf::from("plant.csv")),
             max_time: Some(10.0),
             cpu: Some(1),
+            tcp: false,
             extra_args: vec!["--battery-start=0.2".into(), "it's".into()],
         };
         assert_eq!(

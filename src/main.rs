@@ -112,6 +112,10 @@ struct SimArgs {
     /// Never build the plant, even when `cargo run` finds it missing or stale.
     #[arg(long)]
     no_build: bool,
+    /// The HIL link to the plant: udp, or tcp (the plant listens with `--tcp`, the autopilot
+    /// connects, as PX4 does to Gazebo).
+    #[arg(long, default_value = "udp", value_name = "udp|tcp")]
+    hil_transport: String,
     /// An argument for the plant, e.g. `--sitl-arg=--battery-start=0.2` (repeatable; see
     /// `sitl --help`).
     #[arg(long, value_name = "ARG", allow_hyphen_values = true)]
@@ -191,9 +195,11 @@ enum Command {
     Run {
         #[command(flatten)]
         vehicle: VehicleArgs,
-        /// The plant's HIL endpoint (default 127.0.0.1:4560+instance).
-        #[arg(long, value_name = "ADDR")]
-        sim: Option<std::net::SocketAddr>,
+        /// The plant's HIL endpoint: `tcp://HOST:PORT` (connect to a plant that listens, as PX4
+        /// does to Gazebo; retried until it listens), `udp://HOST:PORT` or `HOST:PORT` (UDP;
+        /// default 127.0.0.1:4560+instance).
+        #[arg(long, value_name = "[tcp://|udp://]HOST:PORT")]
+        sim: Option<autopilot::link::sim::SimEndpoint>,
     },
     /// Reproduce the paper's simulation study in process (Tables 2-5, Figures 3-12).
     Repro(ReproArgs),
@@ -249,7 +255,7 @@ fn load_params(files: &[PathBuf]) -> anyhow::Result<ParamStore> {
     Ok(p)
 }
 
-fn run_options(v: &VehicleArgs, plant: std::net::SocketAddr) -> anyhow::Result<runtime::RunOptions> {
+fn run_options(v: &VehicleArgs, plant: autopilot::link::sim::SimEndpoint) -> anyhow::Result<runtime::RunOptions> {
     let params = load_params(&v.params)?;
     let mut plan = match &v.plan {
         Some(p) => Plan::load(p)?,
@@ -433,7 +439,13 @@ fn sim_with(vehicle: VehicleArgs, a: SimArgs, adjust: impl FnOnce(&mut runtime::
     if a.speed != "max" && !a.speed.parse::<f64>().is_ok_and(|s| s.is_finite() && s > 0.0) {
         bail!("--speed must be a positive number or `max`");
     }
-    let mut opts = run_options(&vehicle, default_plant(vehicle.instance)?)?;
+    let tcp = a.hil_transport == "tcp";
+    if !tcp && a.hil_transport != "udp" {
+        bail!("--hil-transport {}: use udp or tcp", a.hil_transport);
+    }
+    let plant = default_plant(vehicle.instance)?;
+    let endpoint = autopilot::link::sim::SimEndpoint { addr: plant, tcp };
+    let mut opts = run_options(&vehicle, endpoint)?;
     if let Some(scenario) = &a.scenario {
         let text =
             std::fs::read_to_string(scenario).map_err(|e| anyhow::anyhow!("--scenario {}: {e}", scenario.display()))?;
@@ -465,6 +477,7 @@ fn sim_with(vehicle: VehicleArgs, a: SimArgs, adjust: impl FnOnce(&mut runtime::
         log: a.plant_log,
         max_time: vehicle.max_time,
         cpu: split.map(|(_, plant)| plant),
+        tcp,
         extra_args: a.sitl_arg,
     };
     opts.sim_args = plant_options.flight_args();
@@ -608,7 +621,7 @@ fn main() -> anyhow::Result<()> {
         Command::Run { vehicle, sim } => {
             let plant = match sim {
                 Some(addr) => addr,
-                None => default_plant(vehicle.instance)?,
+                None => autopilot::link::sim::SimEndpoint::udp(default_plant(vehicle.instance)?),
             };
             runtime::run(run_options(&vehicle, plant)?, stop_flag()?, || false)
         }

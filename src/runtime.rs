@@ -46,8 +46,8 @@ const WALL_HEARTBEAT: Duration = Duration::from_secs(1);
 
 /// What the autopilot process needs.
 pub struct RunOptions {
-    /// The plant's HIL endpoint (default 127.0.0.1:4560 + instance).
-    pub plant: SocketAddr,
+    /// The plant's HIL endpoint (default UDP 127.0.0.1:4560 + instance).
+    pub plant: crate::link::sim::SimEndpoint,
     pub instance: u16,
     pub params: ParamStore,
     pub plan: Plan,
@@ -514,6 +514,14 @@ pub fn run(mut opts: RunOptions, stop: Arc<AtomicBool>, mut plant_gone: impl FnM
                 if !v.step(time_usec, opts.max_time) {
                     break;
                 }
+                if let Some(n) = v.sim.late_notice(time_usec) {
+                    let log = format!(
+                        "{n} simulator steps went without our answer by t = {:.3} s ({} in all): the plant does not wait",
+                        time_usec as f64 * 1e-6,
+                        v.sim.counters.late
+                    );
+                    v.event(MavSeverity::MAV_SEVERITY_WARNING, &format!("Sim: {n} steps missed our answer"), &log);
+                }
             }
             SimEvent::Reset { time_usec } => v.simulator_restarted(time_usec),
             SimEvent::LinkLost => {
@@ -548,13 +556,16 @@ pub fn run(mut opts: RunOptions, stop: Arc<AtomicBool>, mut plant_gone: impl FnM
     let (received, malformed, sent, dropped) = v.io.as_ref().map_or((0, 0, 0, 0), |io| io.counters.snapshot());
     tracing::info!(
         "autopilot: stopped; steps {}, duplicate steps {}, stale steps {}, malformed sim datagrams {}, foreign {}, \
-         simulator resets {}, GCS frames in {received}, malformed GCS datagrams {malformed}, frames out {sent}, dropped {dropped}",
+         simulator resets {}, late steps {}, skipped steps {}, GCS frames in {received}, malformed GCS datagrams {malformed}, \
+         frames out {sent}, dropped {dropped}",
         c.steps,
         c.duplicates,
         c.stale,
         c.malformed,
         c.foreign,
-        c.resets
+        c.resets,
+        c.late,
+        c.skipped
     );
     if let Some(io) = v.io.take() {
         io.shutdown();

@@ -1,6 +1,7 @@
 //! The plant process: the quadrotor of the `plant` crate behind a MAVLink HIL lockstep server.
 //!
-//! * [`link`]: the UDP lockstep server, time master of the pair (see `sitl/README.md`);
+//! * [`link`]: the lockstep server, time master of the pair (see `sitl/README.md`), over UDP or
+//!   TCP ([`wire`]);
 //! * [`sim`]: plant + sensors + faults on the lockstep clock;
 //! * [`sensors`]: HIL_SENSOR / HIL_GPS / HIL_STATE_QUATERNION / ODOMETRY from the true state,
 //!   expressed in MAVLink's frames by [`ned_truth`];
@@ -23,6 +24,7 @@ pub mod scenario;
 pub mod sensors;
 pub mod sim;
 pub mod truth_log;
+pub mod wire;
 pub mod world;
 
 pub use scenario::Scenario;

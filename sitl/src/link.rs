@@ -32,6 +32,15 @@
 //! duplicate) is dropped with it. Each is answered (PARAM_VALUE with the value in force,
 //! COMMAND_ACK ACCEPTED or UNSUPPORTED) in the next step's datagram and reported on stdout.
 //!
+//! Over TCP (`--tcp`, [`crate::wire`]) the same protocol runs on one connection: the peer is
+//! the connection (no HEARTBEAT needed), a second connection while it is alive is refused, and
+//! each read's complete frames are one "datagram" to the rules above.
+//!
+//! With a reply window (`--reply-window-ms`) the plant does not wait for ever, like some
+//! third-party simulators: step 5 becomes "without an answer within the window, integrate the
+//! step with the motors off, count it `missed`, and send the next one". An answer that then
+//! arrives for the step already integrated is `late`, dropped with its requests.
+//!
 //! Waiting for the answer: at `--speed max` the server polls its socket for up to
 //! [`MAX_SPEED_SPIN`] before it blocks, so that the autopilot's own short spins find it awake
 //! and neither end pays for a wake-up (`hil::transport`); a paced plant only blocks.
@@ -39,11 +48,12 @@
 use crate::pacing::{Pacer, Speed};
 use crate::sim::Simulation;
 use crate::truth_log::TruthLog;
+use crate::wire::{Incoming, Transport, Wire};
 use hil::actuation::{is_wrench, Actuation};
 use hil::datagram::{append, for_each_frame};
 use hil::ports::SIM_COMPONENT_ID;
 use hil::sim_params::{describe_failure, failure_of, SimParam, SIM_PARAMS};
-use hil::transport::{LockstepSocket, Received, Spin, SpinMode, MAX_BATCH, SPIN_BUDGET};
+use hil::transport::{Spin, SpinMode, SPIN_BUDGET};
 use mavlink::dialects::common::{
     MavCmd, MavMessage, MavParamType, MavResult, COMMAND_ACK_DATA, COMMAND_LONG_DATA, PARAM_SET_DATA, PARAM_VALUE_DATA,
 };
@@ -116,6 +126,12 @@ pub struct LinkConfig {
     /// Wall time without a frame from the peer after which it counts as dead and another
     /// address may take the link over with a HEARTBEAT.
     pub peer_timeout: Duration,
+    /// UDP or TCP ([`crate::wire`]).
+    pub transport: Transport,
+    /// `None`: strict lockstep (wait for every answer, resending). `Some(w)`: a plant that
+    /// does not wait: after `w` of wall time without the answer the step is integrated with
+    /// the motors off, counted as `missed`, and the next step is sent.
+    pub reply_window: Option<Duration>,
 }
 
 /// Default of [`LinkConfig::peer_timeout`]: long against any pause of a live autopilot (it
@@ -132,6 +148,8 @@ impl Default for LinkConfig {
             spin: SpinMode::Auto,
             split: false,
             peer_timeout: PEER_TIMEOUT,
+            transport: Transport::Udp,
+            reply_window: None,
         }
     }
 }
@@ -156,13 +174,20 @@ pub struct Counters {
     pub takeovers: u64,
     /// Sends the kernel refused (the step is resent after the timeout).
     pub send_errors: u64,
+    /// TCP connections refused while the peer was alive.
+    pub refused: u64,
+    /// Steps integrated without an answer, the motors off (`--reply-window-ms`).
+    pub missed: u64,
+    /// Answers that came for a step already integrated without them (`--reply-window-ms`):
+    /// dropped with the requests in their datagram.
+    pub late: u64,
 }
 
 impl fmt::Display for Counters {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(
             f,
-            "steps={} resends={} stale={} garbage={} other={} intruder={} takeovers={} send_errors={}",
+            "steps={} resends={} stale={} garbage={} other={} intruder={} takeovers={} send_errors={} refused={} missed={} late={}",
             self.steps,
             self.resends,
             self.stale,
@@ -170,7 +195,10 @@ impl fmt::Display for Counters {
             self.other,
             self.intruder,
             self.takeovers,
-            self.send_errors
+            self.send_errors,
+            self.refused,
+            self.missed,
+            self.late
         )
     }
 }
@@ -197,6 +225,7 @@ impl StepDatagrams {
     }
 
     /// The datagrams, in send order.
+    #[cfg(test)]
     fn slices(&self) -> Vec<&[u8]> {
         let mut start = 0;
         self.ends
@@ -233,7 +262,7 @@ pub fn plant_input(a: Actuation) -> ActuatorInput {
 
 /// The lockstep server (see the module docs).
 pub struct LockstepServer {
-    socket: LockstepSocket,
+    wire: Wire,
     sim: Simulation,
     cfg: LinkConfig,
     peer: Option<SocketAddr>,
@@ -255,9 +284,9 @@ pub struct LockstepServer {
 impl LockstepServer {
     /// Binds `addr` for `sim`.
     pub fn bind(addr: SocketAddr, sim: Simulation, cfg: LinkConfig) -> io::Result<Self> {
-        let socket = LockstepSocket::bind(addr, cfg.spin)?;
+        let wire = Wire::bind(addr, cfg.transport, cfg.spin)?;
         Ok(Self {
-            socket,
+            wire,
             sim,
             cfg,
             peer: None,
@@ -282,11 +311,11 @@ impl LockstepServer {
 
     /// The bound address (the real port when bound to port 0).
     pub fn local_addr(&self) -> io::Result<SocketAddr> {
-        self.socket.local_addr()
+        self.wire.local_addr()
     }
 
     pub fn counters(&self) -> Counters {
-        self.counters
+        Counters { refused: self.wire.refused(), ..self.counters }
     }
 
     pub fn simulation(&self) -> &Simulation {
@@ -304,7 +333,7 @@ impl LockstepServer {
         if let Some(log) = &mut self.log {
             log.flush()?;
         }
-        result.map(|()| self.counters)
+        result.map(|()| self.counters())
     }
 
     fn run_inner(&mut self, stop: &AtomicBool) -> io::Result<()> {
@@ -344,9 +373,13 @@ impl LockstepServer {
             if stop.load(Ordering::Relaxed) {
                 return Ok(false);
             }
-            if let Some((n, src)) = self.receive(POLL)? {
+            match self.receive(POLL)? {
                 // Not an answer: step 0 has not been sent yet.
-                self.classify(n, src, u64::MAX);
+                Some(Incoming::Datagram(n, src)) => {
+                    self.classify(n, src, u64::MAX);
+                }
+                Some(Incoming::Connected(src)) => self.connected(src),
+                Some(Incoming::Closed) | None => {}
             }
         }
         self.pacer.reanchor(self.sim.time());
@@ -451,22 +484,18 @@ impl LockstepServer {
     /// is resent after the timeout.
     fn send_step(&mut self) {
         let Some(peer) = self.peer else { return };
-        let sent = if self.cfg.split {
-            let slices = self.tx.slices();
-            slices.chunks(MAX_BATCH).try_for_each(|batch| self.socket.send_batch(batch, peer))
-        } else {
-            self.socket.send_to(&self.tx.bytes, peer).map(|_| ())
-        };
-        if sent.is_err() {
+        if self.wire.send_step(&self.tx.bytes, &self.tx.ends, self.cfg.split, peer).is_err() {
             self.counters.send_errors += 1;
         }
     }
 
-    /// Waits for the current step's answer, resending on timeouts. Returns the input and
-    /// whether a resend happened, or `None` when stopped.
+    /// Waits for the current step's answer, resending on timeouts (or, with a reply window,
+    /// giving up on it: the motors off). Returns the input and whether a resend happened, or
+    /// `None` when stopped.
     fn await_answer(&mut self, stop: &AtomicBool) -> io::Result<Option<(ActuatorInput, bool)>> {
         let time_usec = self.sim.time_usec();
-        let mut deadline = Instant::now() + self.cfg.timeout;
+        let wait = self.cfg.reply_window.unwrap_or(self.cfg.timeout);
+        let mut deadline = Instant::now() + wait;
         let mut resent = false;
         loop {
             if stop.load(Ordering::Relaxed) {
@@ -474,13 +503,32 @@ impl LockstepServer {
             }
             let now = Instant::now();
             if now >= deadline {
+                if self.cfg.reply_window.is_some() {
+                    self.counters.missed += 1;
+                    return Ok(Some((plant_input(Actuation::Off), false)));
+                }
                 self.send_step();
                 self.counters.resends += 1;
                 resent = true;
                 deadline = now + self.cfg.timeout;
                 continue;
             }
-            let Some((n, src)) = self.receive(deadline - now)? else { continue };
+            let (n, src) = match self.receive(deadline - now)? {
+                Some(Incoming::Datagram(n, src)) => (n, src),
+                Some(Incoming::Connected(src)) => {
+                    // A new connection: the peer now. It gets the current step at once.
+                    self.connected(src);
+                    self.pacer.reanchor(self.sim.time());
+                    self.send_step();
+                    deadline = Instant::now() + wait;
+                    continue;
+                }
+                Some(Incoming::Closed) => {
+                    self.peer_seen = None;
+                    continue;
+                }
+                None => continue,
+            };
             let mut r = self.classify(n, src, time_usec);
             if !r.stale_answer {
                 self.requests.append(&mut r.requests);
@@ -489,7 +537,7 @@ impl LockstepServer {
                 // A restarted autopilot: give it the current step now, without catching up.
                 self.pacer.reanchor(self.sim.time());
                 self.send_step();
-                deadline = Instant::now() + self.cfg.timeout;
+                deadline = Instant::now() + wait;
             }
             if let Some(answer) = r.answer {
                 if r.wrench && !self.warned_wrench && self.sim.plant().actuator().model == ActuatorModel::Rotors {
@@ -501,10 +549,26 @@ impl LockstepServer {
         }
     }
 
-    /// One datagram within `timeout`, or `None`. A free-running plant (`--speed max`) spins
+    /// A TCP connection from `src` is the peer now (the wire refuses one while the peer is
+    /// alive).
+    fn connected(&mut self, src: SocketAddr) {
+        if let Some(old) = self.peer {
+            self.counters.takeovers += 1;
+            note(&format!("sitl: new peer {src} (was {old})"));
+        }
+        self.peer = Some(src);
+        self.peer_seen = Some(Instant::now());
+    }
+
+    /// True while the peer sent a valid frame within the peer timeout.
+    fn peer_alive(&self) -> bool {
+        self.peer.is_some() && self.peer_seen.is_some_and(|seen| seen.elapsed() <= self.cfg.peer_timeout)
+    }
+
+    /// What arrives within `timeout`, or `None`. A free-running plant (`--speed max`) spins
     /// for the answer up to [`MAX_SPEED_SPIN`], so the autopilot's own short spins always
     /// find it awake; a plant behind its pace spins adaptively; one on schedule only blocks.
-    fn receive(&mut self, timeout: Duration) -> io::Result<Option<(usize, SocketAddr)>> {
+    fn receive(&mut self, timeout: Duration) -> io::Result<Option<Incoming>> {
         let spin = if self.cfg.speed == Speed::Max {
             Spin::Fixed(MAX_SPEED_SPIN)
         } else if self.pacer.behind() {
@@ -512,10 +576,10 @@ impl LockstepServer {
         } else {
             Spin::Fixed(Duration::ZERO)
         };
-        match self.socket.recv(&mut self.rx, timeout, spin, || false)? {
-            Received::Datagram(n, src) => Ok(Some((n, src))),
-            Received::Woken | Received::TimedOut => Ok(None),
-        }
+        let alive = self.peer_alive();
+        let got = self.wire.receive(&mut self.rx, timeout, spin, alive)?;
+        self.counters.garbage += self.wire.take_garbage();
+        Ok(got)
     }
 
     /// Parses datagram `rx[..n]` from `src` and updates the peer and the counters (see the
@@ -530,6 +594,7 @@ impl LockstepServer {
         // by a HEARTBEAT only.
         let first = self.peer.is_none();
         let mut accepted = from_peer;
+        let window = self.cfg.reply_window.is_some();
         let counters = &mut self.counters;
         let on_message = |_, msg| {
             if !accepted {
@@ -546,8 +611,12 @@ impl LockstepServer {
                     r.answer = Some(Actuation::decode(&c));
                     r.wrench = is_wrench(&c);
                 }
-                MavMessage::HIL_ACTUATOR_CONTROLS(_) => {
-                    counters.stale += 1;
+                MavMessage::HIL_ACTUATOR_CONTROLS(c) => {
+                    if window && c.time_usec < time_usec {
+                        counters.late += 1;
+                    } else {
+                        counters.stale += 1;
+                    }
                     r.stale_answer = true;
                 }
                 MavMessage::PARAM_SET(p) if for_plant(p.target_system, p.target_component) => {
@@ -624,7 +693,13 @@ mod tests {
             intruder: 7,
             takeovers: 8,
             send_errors: 6,
+            refused: 9,
+            missed: 10,
+            late: 11,
         };
-        assert_eq!(c.to_string(), "steps=5 resends=1 stale=2 garbage=3 other=4 intruder=7 takeovers=8 send_errors=6");
+        assert_eq!(
+            c.to_string(),
+            "steps=5 resends=1 stale=2 garbage=3 other=4 intruder=7 takeovers=8 send_errors=6 refused=9 missed=10 late=11"
+        );
     }
 }

@@ -1,7 +1,8 @@
-//! `sitl`: the plant process. A MAVLink HIL lockstep server on UDP (see `sitl/README.md`).
+//! `sitl`: the plant process. A MAVLink HIL lockstep server on UDP or TCP (see `sitl/README.md`).
 //!
 //! ```text
-//! sitl [--scenario FILE] [--seed N] [--instance N | --bind ADDR] [--rate HZ] [--speed N|max]
+//! sitl [--scenario FILE] [--seed N] [--instance N | --bind ADDR] [--tcp] [--rate HZ] [--speed N|max]
+//!      [--reply-window-ms MS]
 //!      [--timeout-ms MS] [--peer-timeout-ms MS] [--max-time S] [--log FILE] [--cpu N]
 //!      [--battery-capacity MAH] [--battery-cells N] [--battery-start FRACTION]
 //! ```
@@ -68,6 +69,17 @@ struct Cli {
     /// Ground-truth CSV (paper frame, one row per step).
     #[arg(long, value_name = "FILE")]
     log: Option<PathBuf>,
+    /// Carrier of the HIL link: udp, or tcp (listen on the same address; the autopilot
+    /// connects, as PX4 does to Gazebo).
+    #[arg(long, default_value = "udp", value_name = "udp|tcp")]
+    transport: sitl::wire::Transport,
+    /// Same as `--transport tcp`.
+    #[arg(long)]
+    tcp: bool,
+    /// Do not wait for ever for an answer: after MS of wall time without it, integrate the step
+    /// with the motors off (counted as `missed`) and go on (default: strict lockstep).
+    #[arg(long, value_name = "MS", value_parser = clap::value_parser!(u64).range(1..))]
+    reply_window_ms: Option<u64>,
     /// Pin the plant to this CPU (Linux).
     #[arg(long, value_name = "N")]
     cpu: Option<usize>,
@@ -118,8 +130,11 @@ fn main() -> anyhow::Result<()> {
         spin: cli.spin,
         split: cli.split_datagrams,
         peer_timeout: Duration::from_millis(cli.peer_timeout_ms),
+        transport: if cli.tcp { sitl::wire::Transport::Tcp } else { cli.transport },
+        reply_window: cli.reply_window_ms.map(Duration::from_millis),
     };
-    let mut server = LockstepServer::bind(bind, sim, cfg).with_context(|| format!("cannot bind UDP {bind}"))?;
+    let mut server =
+        LockstepServer::bind(bind, sim, cfg).with_context(|| format!("cannot bind {:?} {bind}", cfg.transport))?;
     if let Some(path) = &cli.log {
         let file = std::fs::File::create(path).with_context(|| format!("cannot create --log {}", path.display()))?;
         server.set_log(Box::new(file))?;
@@ -133,7 +148,8 @@ fn main() -> anyhow::Result<()> {
         Speed::Factor(f) => format!("{f}x"),
     };
     let line = format!(
-        "sitl: listening on {} (scenario {:?}, rate {} Hz, dt {} us, {} substeps, speed {}, timeout {} ms, battery {} mAh {}S at {:.1} %)",
+        "sitl: listening on {}{} (scenario {:?}, rate {} Hz, dt {} us, {} substeps, speed {}, timeout {} ms, battery {} mAh {}S at {:.1} %)",
+        if cfg.transport == sitl::wire::Transport::Tcp { "tcp://" } else { "" },
         server.local_addr()?,
         scenario.plant.name,
         cli.rate,

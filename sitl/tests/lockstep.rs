@@ -16,7 +16,7 @@ use std::net::SocketAddr;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::thread::JoinHandle;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 const DT_US: u64 = 1000;
 /// Motor command that holds the default 2.4 kg vehicle: m g / (4 T_max).
@@ -36,15 +36,15 @@ impl Running {
     }
 
     fn start_with(scenario: &Scenario, timeout: Duration, peer_timeout: Duration) -> Self {
+        Self::start_cfg(scenario, LinkConfig { timeout, peer_timeout, ..Self::cfg() })
+    }
+
+    fn cfg() -> LinkConfig {
+        LinkConfig { speed: Speed::Max, split: true, ..LinkConfig::default() }
+    }
+
+    fn start_cfg(scenario: &Scenario, cfg: LinkConfig) -> Self {
         let sim = Simulation::new(scenario, scenario.plant.initial_state_or_zero(), 1000).unwrap();
-        let cfg = LinkConfig {
-            timeout,
-            speed: Speed::Max,
-            max_time: None,
-            spin: Default::default(),
-            split: true,
-            peer_timeout,
-        };
         let mut server = LockstepServer::bind("127.0.0.1:0".parse().unwrap(), sim, cfg).unwrap();
         let addr = server.local_addr().unwrap();
         let stop = Arc::new(AtomicBool::new(false));
@@ -145,6 +145,36 @@ fn a_dropped_answer_is_resent_byte_for_byte_and_time_does_not_advance() {
     let (c, _, t) = run.finish();
     assert!(c.resends >= 2, "{c}");
     assert_eq!((c.steps, t), (6, 6 * DT_US));
+}
+
+#[test]
+fn with_a_reply_window_a_missing_answer_is_missed_and_a_late_one_dropped() {
+    let window = Duration::from_millis(20);
+    let cfg = LinkConfig { reply_window: Some(window), ..Running::cfg() };
+    let run = Running::start_cfg(&quiet(Scenario::sitl_default()), cfg);
+    let mut ap = FakeAutopilot::new(run.addr);
+    ap.heartbeat(false);
+    let s = ap.recv_step();
+    ap.answer_motors(s.time_usec(), [HOVER; 4], false);
+    // No answer to step 1: after the window the plant integrates it (motors off) and goes on,
+    // never resending.
+    let one = ap.recv_step();
+    assert_eq!(one.time_usec(), DT_US);
+    let sent = Instant::now();
+    let two = ap.recv_step();
+    assert!(sent.elapsed() >= window - Duration::from_millis(2), "{:?}", sent.elapsed());
+    assert_eq!(two.time_usec(), 2 * DT_US, "the plant moved on");
+    // The answer to step 1 now is late: dropped, and step 2 still waits for its own.
+    ap.answer_motors(DT_US, [HOVER; 4], false);
+    ap.answer_motors(2 * DT_US, [HOVER; 4], false);
+    assert_eq!(ap.recv_step().time_usec(), 3 * DT_US);
+    let (c, _, t) = run.finish();
+    // Steps 0 and 2 were answered; every other step integrated is a miss (the plant goes on
+    // missing once the fake autopilot stops answering).
+    assert_eq!((c.late, c.resends, c.stale), (1, 0, 0), "{c}");
+    assert!(t >= 3 * DT_US);
+    assert_eq!(c.steps, t / DT_US, "{c}");
+    assert_eq!(c.missed, c.steps - 2, "{c}");
 }
 
 #[test]

@@ -6,7 +6,7 @@
 //!                                    Inbound │        ▲ Outgoing
 //!                                            ▼        │
 //!  lockstep thread:  ground (pure: message in → Outbox out) ◀─▶ pilot
-//!                    sim (HIL client) ◀──UDP 4560+N──▶ plant process
+//!                    sim (HIL client) ◀──UDP/TCP 4560+N──▶ plant process
 //! ```
 //!
 //! * [`ground`]: the ground-station core. `GroundStation::handle(&mut Pilot, Incoming)`
@@ -18,10 +18,12 @@
 //! * [`telemetry`]: the stream schedule in simulated time and one builder per message.
 //! * [`io`]: the I/O shell on a tokio `current_thread` runtime: UDP links with PX4 SITL's ports
 //!   and a peer table, a TCP server link with ArduPilot SITL's port; it only moves bytes.
-//! * [`sim`]: the HIL lockstep client that flies any plant speaking PX4's simulator interface.
+//! * [`sim`]: the HIL lockstep client that flies any plant speaking PX4's simulator interface,
+//!   over UDP or TCP ([`sim_wire`]).
 
 pub mod ground;
 pub mod io;
 pub mod personality;
 pub mod sim;
+pub mod sim_wire;
 pub mod telemetry;

@@ -25,6 +25,18 @@
 //! also when each message travels alone (`--split-datagrams`); BATTERY_STATUS, which has no
 //! time, is taken with its step when that is new.
 //!
+//! A plant that does not wait for our answers (it moves on after a reply window of wall time,
+//! as some third-party simulators do) shows in the times: a new step more than one step
+//! period (the smallest step seen) past the last answered means the plant went through the
+//! steps between without our answer. They are counted as `late`, and from then on the link
+//! catches up: when several new steps are already waiting, only the newest is run (the older
+//! ones are `skipped`, their messages still reach the estimator in order). A plant that waits
+//! never shows such a jump, so none of this changes anything in strict lockstep: no extra
+//! system call, the same steps answered.
+//!
+//! Over TCP ([`super::sim_wire`]) a step is the frames up to its HIL_SENSOR; a new connection
+//! opens a new session at once (a restarted plant), without the silence UDP needs.
+//!
 //! Until the plant talks, and whenever it falls silent, a HEARTBEAT goes to it every second
 //! of wall time: PX4 sends one first so that the simulator knows where to send.
 //!
@@ -38,11 +50,13 @@
 //! as it comes, so a network duplicate of it is taken twice (a duplicated COMMAND_ACK would
 //! then answer the next failure request still waiting, if one was sent in the very next step).
 
+pub use super::sim_wire::SimEndpoint;
+use super::sim_wire::{Got, SimWire};
 use crate::estimator::StateEstimator;
 use crate::flight::battery::BatteryReading;
 use hil::datagram::{append, encode_into, for_each_frame};
 use hil::sim_params::parse_truth;
-use hil::transport::{LockstepSocket, Received, Spin, SpinMode, Waker};
+use hil::transport::{Spin, SpinMode, Waker};
 use hil::Actuation;
 use mavlink::dialects::common::{
     MavAutopilot, MavMessage, MavModeFlag, MavState, MavType, BATTERY_STATUS_DATA, COMMAND_ACK_DATA, HEARTBEAT_DATA,
@@ -63,8 +77,10 @@ const HEARTBEAT_EVERY: Duration = Duration::from_secs(1);
 /// A plant that steps faster than this (wall time between steps) is worth spinning for
 /// ([`hil::transport::SpinWait`] probes only then).
 const FAST_STEP: Duration = Duration::from_micros(200);
-/// Largest datagram read.
-const RX_BUFFER: usize = 4096;
+/// Largest datagram read (over TCP: the largest unit, a step's frames).
+const RX_BUFFER: usize = 65_536;
+/// Late steps are reported at most this often (simulated time), µs.
+pub const LATE_REPORT_EVERY_US: u64 = 10_000_000;
 
 /// The plant's own account of the uncertainties at a step (its truth report,
 /// [`hil::sim_params::truth_message`]), for logs and plots.
@@ -159,12 +175,16 @@ pub struct SimCounters {
     pub foreign: u64,
     pub resets: u64,
     pub send_errors: u64,
+    /// Steps of the plant that went without our answer: a new step more than one step period
+    /// after the last answered (a plant that does not wait for answers moved on).
+    pub late: u64,
+    /// New steps not run because a newer one was already waiting (only once steps were late).
+    pub skipped: u64,
 }
 
 /// The link to one plant.
 pub struct SimLink {
-    socket: LockstepSocket,
-    plant: SocketAddr,
+    wire: SimWire,
     rx: Vec<u8>,
     tx: Vec<u8>,
     sequence: u8,
@@ -189,18 +209,23 @@ pub struct SimLink {
     /// Smoothed wall time between steps, µs.
     step_interval_us: f64,
     lost: bool,
+    /// The plant's step period as seen (the smallest step between two new steps), µs.
+    period_us: Option<u64>,
+    /// Steps have been late: the plant does not wait, so only the newest step waiting is run.
+    catching_up: bool,
+    /// The `late` count last reported, and the simulated time of the report, µs.
+    late_reported: (u64, Option<u64>),
     pub counters: SimCounters,
 }
 
 impl SimLink {
-    /// Opens an ephemeral local socket connected to the plant at `plant` (datagrams from
-    /// anyone else are dropped by the kernel); `spin` says whether waits for the plant may spin.
-    pub fn connect(plant: SocketAddr, spin: SpinMode) -> std::io::Result<Self> {
-        let socket = LockstepSocket::bind(SocketAddr::new(plant.ip(), 0), spin)?;
-        socket.connect(plant)?;
+    /// Opens the link to the plant at `plant`: over UDP an ephemeral local socket connected to
+    /// it (datagrams from anyone else are dropped by the kernel), over TCP a client that
+    /// connects once the plant listens ([`super::sim_wire`]); `spin` says whether waits for
+    /// the plant may spin.
+    pub fn connect(plant: SimEndpoint, spin: SpinMode) -> std::io::Result<Self> {
         Ok(Self {
-            socket,
-            plant,
+            wire: SimWire::open(plant, spin)?,
             rx: vec![0; RX_BUFFER],
             tx: Vec::with_capacity(128),
             sequence: 0,
@@ -217,29 +242,32 @@ impl SimLink {
             last_step: None,
             step_interval_us: f64::INFINITY,
             lost: false,
+            period_us: None,
+            catching_up: false,
+            late_reported: (0, None),
             counters: SimCounters::default(),
         })
     }
 
     pub fn local_addr(&self) -> std::io::Result<SocketAddr> {
-        self.socket.local_addr()
+        self.wire.local_addr()
     }
 
     /// A handle that makes a waiting [`Self::poll`] return [`SimEvent::Wake`].
     pub fn waker(&mut self) -> std::io::Result<Waker> {
-        self.socket.waker()
+        self.wire.waker()
     }
 
     /// True while waits for the plant spin before blocking.
     pub fn spinning(&self) -> bool {
-        self.socket.spinning()
+        self.wire.spinning()
     }
 
     fn send(&mut self, msg: &MavMessage) {
         let h = MavHeader { system_id: 1, component_id: 1, sequence: self.sequence };
         self.sequence = self.sequence.wrapping_add(1);
         encode_into(&mut self.tx, h, msg);
-        if self.socket.send(&self.tx).is_err() {
+        if self.wire.send(&self.tx).is_err() {
             self.counters.send_errors += 1;
         }
     }
@@ -248,16 +276,20 @@ impl SimLink {
     fn heartbeat_if_due(&mut self, now: Instant) {
         let silent = self.last_rx.is_none_or(|t| now - t > LOST_AFTER);
         if silent && self.last_heartbeat.is_none_or(|t| now - t >= HEARTBEAT_EVERY) {
-            self.last_heartbeat = Some(now);
-            self.send(&MavMessage::HEARTBEAT(HEARTBEAT_DATA {
-                custom_mode: 0,
-                mavtype: MavType::MAV_TYPE_QUADROTOR,
-                autopilot: MavAutopilot::MAV_AUTOPILOT_PX4,
-                base_mode: MavModeFlag::empty(),
-                system_status: MavState::MAV_STATE_STANDBY,
-                mavlink_version: 3,
-            }));
+            self.heartbeat(now);
         }
+    }
+
+    fn heartbeat(&mut self, now: Instant) {
+        self.last_heartbeat = Some(now);
+        self.send(&MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+            custom_mode: 0,
+            mavtype: MavType::MAV_TYPE_QUADROTOR,
+            autopilot: MavAutopilot::MAV_AUTOPILOT_PX4,
+            base_mode: MavModeFlag::empty(),
+            system_status: MavState::MAV_STATE_STANDBY,
+            mavlink_version: 3,
+        }));
     }
 
     /// Waits up to `timeout` for the plant; feeds its messages to `estimator`. `pending` says
@@ -275,16 +307,74 @@ impl SimLink {
             return SimEvent::LinkLost;
         }
         let peer_fast = self.step_interval_us < FAST_STEP.as_secs_f64() * 1e6;
-        let (n, from) = match self.socket.recv(&mut self.rx, timeout, Spin::Adaptive { peer_fast }, pending) {
-            Ok(Received::Datagram(n, from)) => (n, from),
-            Ok(Received::Woken) => return SimEvent::Wake,
-            Ok(Received::TimedOut) | Err(_) => return SimEvent::Idle,
+        let n = match self.wire.recv(&mut self.rx, timeout, Spin::Adaptive { peer_fast }, pending) {
+            Got::Unit(n) => n,
+            Got::Foreign => {
+                self.counters.foreign += 1;
+                return SimEvent::Idle;
+            }
+            Got::Connected => {
+                // A new TCP connection is a new session (a restarted plant), and the plant
+                // hears from us at once.
+                self.new_session = true;
+                self.heartbeat(now);
+                return SimEvent::Idle;
+            }
+            Got::Woken => return SimEvent::Wake,
+            Got::Idle => return SimEvent::Idle,
         };
-        if from != self.plant {
-            self.counters.foreign += 1;
-            return SimEvent::Idle;
+        let event = self.on_datagram(n, Instant::now(), estimator);
+        match event {
+            SimEvent::Step { time_usec } if self.catching_up || self.wire.queued() => {
+                self.newest_step(time_usec, estimator)
+            }
+            other => other,
         }
-        self.on_datagram(n, Instant::now(), estimator)
+    }
+
+    /// With a plant that does not wait: the newest of the steps already here, the older ones
+    /// skipped (their messages still reach the estimator, in order).
+    fn newest_step(&mut self, mut time_usec: u64, estimator: &mut dyn StateEstimator) -> SimEvent {
+        while let Some(n) = self.wire.recv_now(&mut self.rx) {
+            match self.on_datagram(n, Instant::now(), estimator) {
+                SimEvent::Step { time_usec: t } if t == time_usec => self.counters.duplicates += 1,
+                SimEvent::Step { time_usec: t } => {
+                    self.counters.skipped += 1;
+                    time_usec = t;
+                }
+                reset @ SimEvent::Reset { .. } => return reset,
+                _ => {}
+            }
+        }
+        SimEvent::Step { time_usec }
+    }
+
+    /// Counts the steps the plant went through without our answer, from how far step
+    /// `time_usec` is past the last answered (module docs).
+    fn count_late(&mut self, time_usec: u64) {
+        let Some(answered) = self.answered.as_ref().map(|(t, _)| *t) else { return };
+        let gap = time_usec - answered;
+        let period = *self.period_us.get_or_insert(gap);
+        if gap < period {
+            self.period_us = Some(gap);
+        } else if gap > period {
+            let missed = ((gap + period / 2) / period).saturating_sub(1).max(1);
+            self.counters.late += missed;
+            self.catching_up = true;
+        }
+    }
+
+    /// Steps late since the last report, when a report is due at simulated time `time_usec`:
+    /// at the first late step, then at most every [`LATE_REPORT_EVERY_US`].
+    pub fn late_notice(&mut self, time_usec: u64) -> Option<u64> {
+        let (reported, at) = self.late_reported;
+        let new = self.counters.late - reported;
+        let due = at.is_none_or(|t| time_usec.saturating_sub(t) >= LATE_REPORT_EVERY_US || time_usec < t);
+        if new == 0 || !due {
+            return None;
+        }
+        self.late_reported = (self.counters.late, Some(time_usec));
+        Some(new)
     }
 
     /// Datagram `rx[..n]` from the plant, received at `received_at`.
@@ -349,6 +439,7 @@ impl SimLink {
         match self.classify(s.time_usec) {
             StepKind::New => {
                 self.new_session = false;
+                self.count_late(s.time_usec);
                 if battery.is_some() {
                     self.battery = battery;
                 }
@@ -362,7 +453,7 @@ impl SimLink {
             StepKind::Repeat => {
                 self.counters.duplicates += 1;
                 if let Some((_, bytes)) = &self.answered {
-                    if self.socket.send(bytes).is_err() {
+                    if self.wire.send(bytes).is_err() {
                         self.counters.send_errors += 1;
                     }
                 }
@@ -421,7 +512,7 @@ impl SimLink {
                 append(&mut self.tx, h, &request);
             }
             self.sequence = h.sequence.wrapping_add(1);
-            if self.socket.send(&self.tx).is_err() {
+            if self.wire.send(&self.tx).is_err() {
                 self.counters.send_errors += 1;
             }
         }
@@ -490,7 +581,7 @@ mod tests {
         fn new() -> Self {
             let plant = UdpSocket::bind("127.0.0.1:0").unwrap();
             plant.set_read_timeout(Some(Duration::from_secs(2))).unwrap();
-            let link = SimLink::connect(plant.local_addr().unwrap(), SpinMode::Never).unwrap();
+            let link = SimLink::connect(SimEndpoint::udp(plant.local_addr().unwrap()), SpinMode::Never).unwrap();
             Self { link, plant, estimator: GroundTruth::new(Home::default()), t0: Instant::now() }
         }
 
@@ -579,6 +670,28 @@ mod tests {
         }
         assert_eq!(r.run(0, 100), SimEvent::Idle);
         assert_eq!((r.link.counters.resets, r.link.counters.stale), (0, 1));
+    }
+
+    #[test]
+    fn steps_the_plant_moved_past_are_late_and_reported_at_most_every_10_s() {
+        let mut r = Rig::new();
+        for k in 0..10 {
+            r.run(k * 1000, k);
+        }
+        assert_eq!((r.link.counters.late, r.link.late_notice(9000)), (0, None));
+        assert!(!r.link.catching_up, "strict lockstep never catches up");
+        // The plant went on without our answers to steps 10 and 11.
+        assert_eq!(r.run(12_000, 12), SimEvent::Step { time_usec: 12_000 });
+        assert_eq!(r.link.counters.late, 2);
+        assert!(r.link.catching_up);
+        assert_eq!(r.link.late_notice(12_000), Some(2), "the first occurrence is reported at once");
+        r.run(14_000, 13);
+        assert_eq!(r.link.late_notice(14_000), None, "then not within 10 s");
+        assert_eq!(r.link.late_notice(10_012_000), Some(1), "and then with the count since");
+        assert_eq!(r.link.late_notice(10_013_000), None);
+        // A resend of the last answered step is a duplicate, not late.
+        assert_eq!(r.run(14_000, 14), SimEvent::Idle);
+        assert_eq!((r.link.counters.late, r.link.counters.duplicates), (3, 1));
     }
 
     #[test]

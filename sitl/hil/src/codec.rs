@@ -69,16 +69,40 @@ pub struct RawFrame<'a> {
     pub frame: &'a [u8],
 }
 
+/// What the bytes at a start byte hold.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Candidate<'a> {
+    /// A complete, CRC-valid frame of this many bytes.
+    Frame(usize, RawFrame<'a>),
+    /// Not a frame (a bad checksum, unknown flags, no start byte).
+    Invalid,
+    /// The start of a frame whose end is past the bytes given: a stream waits for more, a
+    /// datagram skips it.
+    Incomplete,
+}
+
+/// What the candidate frame starting at `bytes[0]` is.
+pub fn candidate(bytes: &[u8]) -> Candidate<'_> {
+    match candidate_frame(bytes) {
+        Ok(Some((len, frame))) => Candidate::Frame(len, frame),
+        Ok(None) => Candidate::Invalid,
+        Err(Truncated) => Candidate::Incomplete,
+    }
+}
+
+/// A candidate that runs past the bytes given.
+struct Truncated;
+
 /// Where a candidate frame starting at a start byte ends, and its fields, if it is complete
-/// and its checksum is right.
-fn candidate(bytes: &[u8]) -> Option<(usize, RawFrame<'_>)> {
-    let b = |i: usize| bytes.get(i).copied();
-    match b(0)? {
+/// and its checksum is right (`Err` when it is cut short).
+fn candidate_frame(bytes: &[u8]) -> Result<Option<(usize, RawFrame<'_>)>, Truncated> {
+    let b = |i: usize| bytes.get(i).copied().ok_or(Truncated);
+    Ok(match b(0)? {
         MAV_STX_V2 => {
             let len = usize::from(b(consts::PAYLOAD_LEN_OFFSET)?);
             let flags = b(v2::INCOMPAT_FLAGS_OFFSET)?;
             if flags & !v2::SUPPORTED_IFLAGS != 0 {
-                return None;
+                return Ok(None);
             }
             let sysid32 = flags & v2::IFLAG_SYSID32 != 0;
             let header_len = v2::MIN_HEADER_SIZE + if sysid32 { v2::SYSID32_EXTRA_HEADER_SIZE } else { 0 };
@@ -86,16 +110,16 @@ fn candidate(bytes: &[u8]) -> Option<(usize, RawFrame<'_>)> {
             let payload_at = consts::STX_SIZE + header_len;
             let crc_at = payload_at + len;
             let frame_len = crc_at + consts::CHECKSUM_SIZE + signature;
-            let frame = bytes.get(..frame_len)?;
+            let frame = bytes.get(..frame_len).ok_or(Truncated)?;
             let (system_id, component_id, id_at) = if sysid32 {
-                (u32::from_le_bytes(frame[5..9].try_into().ok()?), frame[9], 10)
+                (u32::from_le_bytes([frame[5], frame[6], frame[7], frame[8]]), frame[9], 10)
             } else {
                 (u32::from(frame[5]), frame[6], 7)
             };
             let message_id = u32::from_le_bytes([frame[id_at], frame[id_at + 1], frame[id_at + 2], 0]);
             let crc = u16::from_le_bytes([frame[crc_at], frame[crc_at + 1]]);
             if checksum(&frame[consts::STX_SIZE..crc_at], MavMessage::extra_crc(message_id)) != crc {
-                return None;
+                return Ok(None);
             }
             let header = MavHeader { system_id, component_id, sequence: frame[4] };
             Some((
@@ -113,11 +137,11 @@ fn candidate(bytes: &[u8]) -> Option<(usize, RawFrame<'_>)> {
             let len = usize::from(b(consts::PAYLOAD_LEN_OFFSET)?);
             let payload_at = consts::STX_SIZE + consts::v1::HEADER_SIZE;
             let crc_at = payload_at + len;
-            let frame = bytes.get(..crc_at + consts::CHECKSUM_SIZE)?;
+            let frame = bytes.get(..crc_at + consts::CHECKSUM_SIZE).ok_or(Truncated)?;
             let message_id = u32::from(frame[5]);
             let crc = u16::from_le_bytes([frame[crc_at], frame[crc_at + 1]]);
             if checksum(&frame[consts::STX_SIZE..crc_at], MavMessage::extra_crc(message_id)) != crc {
-                return None;
+                return Ok(None);
             }
             let header = MavHeader { system_id: u32::from(frame[3]), component_id: frame[4], sequence: frame[2] };
             Some((
@@ -132,7 +156,7 @@ fn candidate(bytes: &[u8]) -> Option<(usize, RawFrame<'_>)> {
             ))
         }
         _ => None,
-    }
+    })
 }
 
 /// Calls `f` for every CRC-valid frame of one datagram, in order. Bytes that do not start a
@@ -143,11 +167,11 @@ pub fn for_each_raw_frame<'a>(bytes: &'a [u8], mut f: impl FnMut(RawFrame<'a>)) 
         let Some(offset) = bytes[at..].iter().position(|&c| c == MAV_STX_V2 || c == MAV_STX) else { return };
         at += offset;
         match candidate(&bytes[at..]) {
-            Some((len, frame)) => {
+            Candidate::Frame(len, frame) => {
                 f(frame);
                 at += len;
             }
-            None => at += 1,
+            Candidate::Invalid | Candidate::Incomplete => at += 1,
         }
     }
 }

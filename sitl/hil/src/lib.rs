@@ -1,7 +1,7 @@
 //! The HIL wire contract between the autopilot and the plant, written once and used by both
 //! processes.
 //!
-//! The link is PX4's "Simulator MAVLink API" carried over UDP in strict lockstep:
+//! The link is PX4's "Simulator MAVLink API" carried over UDP (or TCP) in strict lockstep:
 //!
 //! 1. The autopilot speaks first (a HEARTBEAT) so that the plant knows where to send.
 //! 2. For step k the plant sends, stamped with `time_usec` = k·dt: `HIL_GPS` (when due),
@@ -25,7 +25,9 @@
 //! * [`sim_params`]: the plant's `SIM_*` parameters, failure injection and truth report, carried
 //!   in the step datagrams;
 //! * [`transport`]: the lockstep socket tricks both ends use (the idle strategy that waits for
-//!   the peer, batched sends, CPU pinning).
+//!   the peer, batched sends, CPU pinning);
+//! * [`stream`] and [`tcp`]: the same link over TCP (PX4's default simulator transport: the
+//!   plant listens, the autopilot connects), its frames reassembled from the byte stream.
 
 pub mod actuation;
 pub mod codec;
@@ -34,6 +36,8 @@ pub mod frames;
 pub mod geo;
 pub mod ports;
 pub mod sim_params;
+pub mod stream;
+pub mod tcp;
 pub mod transport;
 
 pub use actuation::Actuation;

@@ -18,6 +18,7 @@
 
 use std::io;
 use std::net::{SocketAddr, UdpSocket};
+use std::os::fd::{AsRawFd, RawFd};
 use std::os::unix::net::UnixDatagram;
 use std::time::{Duration, Instant};
 
@@ -173,7 +174,8 @@ pub enum SpinMode {
 }
 
 impl SpinMode {
-    fn allowed(self) -> bool {
+    /// Whether spinning is allowed here.
+    pub fn allowed(self) -> bool {
         match self {
             SpinMode::Auto => can_spin(),
             SpinMode::Always => true,
@@ -220,20 +222,119 @@ impl Waker {
 
 /// The result of a non-blocking receive: `ConnectionRefused` (an ICMP error of an earlier
 /// send, e.g. to a plant that is not up yet) and `WouldBlock` are "nothing yet".
-fn nothing_yet(e: &io::Error) -> bool {
+pub(crate) fn nothing_yet(e: &io::Error) -> bool {
     matches!(e.kind(), io::ErrorKind::WouldBlock | io::ErrorKind::Interrupted | io::ErrorKind::ConnectionRefused)
 }
 
-/// One end of a lockstep link: a non-blocking UDP socket that waits for the peer with
-/// [`SpinWait`] and then with `poll(2)`, and can be woken by another thread ([`Waker`]).
+/// How a [`Waiter::wait`] ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Waited<T> {
+    /// The poll produced this.
+    Got(T),
+    /// Another thread asked this one to look at its inbox ([`Waker`]).
+    Woken,
+    /// Nothing within the timeout.
+    TimedOut,
+}
+
+/// The waiting half of a lockstep end, whatever its socket: [`SpinWait`] first, then
+/// `poll(2)` on the socket and on the [`Waker`]'s pipe.
 ///
 /// `poll(2)` rather than `epoll`: an epoll registration stays on the socket's wait queue, so
 /// every datagram the peer sends would run epoll's callback even while this end spins and
 /// nobody sleeps; `poll` is on the queue only while it blocks.
-pub struct LockstepSocket {
-    socket: UdpSocket,
+#[derive(Debug)]
+pub struct Waiter {
     wake_rx: Option<UnixDatagram>,
     spin: SpinWait,
+}
+
+impl Waiter {
+    /// A waiter that may spin as `spin` says.
+    pub fn new(spin: SpinMode) -> Self {
+        Self { wake_rx: None, spin: SpinWait::new(spin.allowed()) }
+    }
+
+    /// A handle that makes a blocked or spinning [`Self::wait`] return [`Waited::Woken`].
+    pub fn waker(&mut self) -> io::Result<Waker> {
+        let (tx, rx) = UnixDatagram::pair()?;
+        tx.set_nonblocking(true)?;
+        rx.set_nonblocking(true)?;
+        self.wake_rx = Some(rx);
+        Ok(Waker { tx })
+    }
+
+    /// True while waits spin before blocking.
+    pub fn spinning(&self) -> bool {
+        self.spin.spinning()
+    }
+
+    /// True (and the wake-ups consumed) when a [`Waker`] has fired.
+    fn woken(&self) -> bool {
+        let Some(rx) = &self.wake_rx else { return false };
+        let mut byte = [0u8; 1];
+        let mut any = false;
+        while rx.recv(&mut byte).is_ok() {
+            any = true;
+        }
+        any
+    }
+
+    /// Waits up to `timeout` for `try_once` (a non-blocking read of the socket `fd`) to
+    /// produce something, polling first as `spin` says (no polling at all when spinning is
+    /// disabled); `pending` is asked between polls whether another thread has queued work,
+    /// which ends the wait early as [`Waited::Woken`], as the waker does while blocked.
+    pub fn wait<T>(
+        &mut self,
+        fd: RawFd,
+        timeout: Duration,
+        spin: Spin,
+        mut pending: impl FnMut() -> bool,
+        mut try_once: impl FnMut() -> io::Result<Option<T>>,
+    ) -> io::Result<Waited<T>> {
+        if let Some(v) = try_once()? {
+            return Ok(Waited::Got(v));
+        }
+        let budget = match spin {
+            Spin::Adaptive { peer_fast } => self.spin.wait_budget(peer_fast),
+            Spin::Fixed(d) if self.spin.enabled => d,
+            Spin::Fixed(_) => Duration::ZERO,
+        }
+        .min(timeout);
+        let spun = self.spin.spin(budget, || {
+            if pending() {
+                return Some(Ok(Waited::Woken));
+            }
+            try_once().transpose().map(|r| r.map(Waited::Got))
+        });
+        if let Spun::Hit(r) = spun {
+            return r;
+        }
+        let deadline = Instant::now() + timeout.saturating_sub(budget);
+        loop {
+            if pending() || self.woken() {
+                return Ok(Waited::Woken);
+            }
+            let left = deadline.saturating_duration_since(Instant::now());
+            wait_readable(fd, self.wake_rx.as_ref(), left)?;
+            if let Some(v) = try_once()? {
+                return Ok(Waited::Got(v));
+            }
+            if self.woken() {
+                return Ok(Waited::Woken);
+            }
+            if left.is_zero() {
+                return Ok(Waited::TimedOut);
+            }
+        }
+    }
+}
+
+/// One end of a lockstep link: a non-blocking UDP socket that waits for the peer with a
+/// [`Waiter`] and can be woken by another thread ([`Waker`]).
+pub struct LockstepSocket {
+    socket: UdpSocket,
+    waiter: Waiter,
 }
 
 impl LockstepSocket {
@@ -242,7 +343,7 @@ impl LockstepSocket {
     pub fn bind(addr: SocketAddr, spin: SpinMode) -> io::Result<Self> {
         let socket = UdpSocket::bind(addr)?;
         socket.set_nonblocking(true)?;
-        Ok(Self { socket, wake_rx: None, spin: SpinWait::new(spin.allowed()) })
+        Ok(Self { socket, waiter: Waiter::new(spin) })
     }
 
     /// Accepts datagrams from `peer` only, and saves the route lookup of every send
@@ -253,11 +354,7 @@ impl LockstepSocket {
 
     /// A handle that makes a blocked or spinning [`Self::recv`] return [`Received::Woken`].
     pub fn waker(&mut self) -> io::Result<Waker> {
-        let (tx, rx) = UnixDatagram::pair()?;
-        tx.set_nonblocking(true)?;
-        rx.set_nonblocking(true)?;
-        self.wake_rx = Some(rx);
-        Ok(Waker { tx })
+        self.waiter.waker()
     }
 
     pub fn local_addr(&self) -> io::Result<SocketAddr> {
@@ -266,7 +363,7 @@ impl LockstepSocket {
 
     /// True while waits spin before blocking.
     pub fn spinning(&self) -> bool {
-        self.spin.spinning()
+        self.waiter.spinning()
     }
 
     /// Sends one datagram.
@@ -300,64 +397,21 @@ impl LockstepSocket {
         recv_now(&self.socket, buf)
     }
 
-    /// True (and the wake-ups consumed) when a [`Waker`] has fired.
-    fn woken(&self) -> bool {
-        let Some(rx) = &self.wake_rx else { return false };
-        let mut byte = [0u8; 1];
-        let mut any = false;
-        while rx.recv(&mut byte).is_ok() {
-            any = true;
-        }
-        any
-    }
-
-    /// Waits up to `timeout` for a datagram, polling first as `spin` says (no polling at all
-    /// when spinning is disabled); `pending` is asked between polls whether another thread has
-    /// queued work, which ends the wait early as [`Received::Woken`], as the waker does while
-    /// blocked.
+    /// Waits up to `timeout` for a datagram ([`Waiter::wait`]).
     pub fn recv(
         &mut self,
         buf: &mut [u8],
         timeout: Duration,
         spin: Spin,
-        mut pending: impl FnMut() -> bool,
+        pending: impl FnMut() -> bool,
     ) -> io::Result<Received> {
-        if let Some((n, from)) = self.try_recv(buf)? {
-            return Ok(Received::Datagram(n, from));
-        }
-        let budget = match spin {
-            Spin::Adaptive { peer_fast } => self.spin.wait_budget(peer_fast),
-            Spin::Fixed(d) if self.spin.enabled => d,
-            Spin::Fixed(_) => Duration::ZERO,
-        }
-        .min(timeout);
         let socket = &self.socket;
-        let spun = self.spin.spin(budget, || {
-            if pending() {
-                return Some(Ok(Received::Woken));
-            }
-            recv_now(socket, &mut *buf).transpose().map(|r| r.map(|(n, from)| Received::Datagram(n, from)))
-        });
-        if let Spun::Hit(r) = spun {
-            return r;
-        }
-        let deadline = Instant::now() + timeout.saturating_sub(budget);
-        loop {
-            if pending() || self.woken() {
-                return Ok(Received::Woken);
-            }
-            let left = deadline.saturating_duration_since(Instant::now());
-            wait_readable(&self.socket, self.wake_rx.as_ref(), left)?;
-            if let Some((n, from)) = self.try_recv(buf)? {
-                return Ok(Received::Datagram(n, from));
-            }
-            if self.woken() {
-                return Ok(Received::Woken);
-            }
-            if left.is_zero() {
-                return Ok(Received::TimedOut);
-            }
-        }
+        let fd = socket.as_raw_fd();
+        Ok(match self.waiter.wait(fd, timeout, spin, pending, || recv_now(socket, &mut *buf))? {
+            Waited::Got((n, from)) => Received::Datagram(n, from),
+            Waited::Woken => Received::Woken,
+            Waited::TimedOut => Received::TimedOut,
+        })
     }
 }
 
@@ -370,11 +424,22 @@ fn recv_now(socket: &UdpSocket, buf: &mut [u8]) -> io::Result<Option<(usize, Soc
     }
 }
 
-/// Blocks until `socket` or `wake` is readable or `timeout` has passed (`poll(2)`).
-fn wait_readable(socket: &UdpSocket, wake: Option<&UnixDatagram>, timeout: Duration) -> io::Result<()> {
-    use std::os::fd::AsRawFd;
-    let fd = |raw: std::os::fd::RawFd| libc::pollfd { fd: raw, events: libc::POLLIN, revents: 0 };
-    let mut fds = [fd(socket.as_raw_fd()), fd(wake.map_or(-1, |w| w.as_raw_fd()))];
+/// Blocks until `fd` or `wake` is readable or `timeout` has passed (`poll(2)`).
+pub(crate) fn wait_readable(fd: RawFd, wake: Option<&UnixDatagram>, timeout: Duration) -> io::Result<()> {
+    wait_for(fd, libc::POLLIN, wake, timeout)
+}
+
+/// Blocks until `fd` has one of `events` or `wake` is readable, or `timeout` has passed.
+pub(crate) fn wait_for(
+    fd: RawFd,
+    events: libc::c_short,
+    wake: Option<&UnixDatagram>,
+    timeout: Duration,
+) -> io::Result<()> {
+    let mut fds = [
+        libc::pollfd { fd, events, revents: 0 },
+        libc::pollfd { fd: wake.map_or(-1, |w| w.as_raw_fd()), events: libc::POLLIN, revents: 0 },
+    ];
     let n = if wake.is_some() { 2 } else { 1 };
     // Round up, so that a short wait does not become a busy loop of zero-timeout polls.
     let ms = timeout.as_micros().div_ceil(1000).min(i32::MAX as u128) as libc::c_int;
