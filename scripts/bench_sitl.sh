@@ -4,8 +4,8 @@
 #     threads, a step's datagram sizes, the SITL's own idle strategy and placement, no work):
 #     by default (two CPUs, spinning) and with both threads on core 0 (blocking);
 #  2. the lockstep speed factor at 1 kHz (default gains, rotor plant, take-off to 5 m, 120 s),
-#     `--speed max` with no other flag, with `--no-pin` and with `--pin 0`: RUNS runs each,
-#     median;
+#     `--speed max` with no other flag, with `--no-pin`, with `--pin 0` and over TCP
+#     (`--hil-transport tcp`, as a ratio to UDP's): RUNS runs each, median;
 #  3. the same at 10 kHz with the paper's gains on the ideal-wrench plant;
 #  4. CPU and resident memory of both processes at `--speed 1` (nothing spins there).
 # Usage: scripts/bench_sitl.sh [RUNS]   (default 5)
@@ -45,6 +45,8 @@ s_pin=$(speed --pin 0 --takeoff 5 --max-time 120)
 echo "no flag:  ${s_default}x real time"
 echo "--no-pin: ${s_nopin}x real time"
 echo "--pin 0:  ${s_pin}x real time"
+s_tcp=$(speed --hil-transport tcp --takeoff 5 --max-time 120)
+echo "--hil-transport tcp: ${s_tcp}x real time ($(python3 -c "print(f'{$s_tcp/$s_default:.2f}')") of UDP's)"
 
 echo "== 10 kHz lockstep (paper gains eq 45, ideal wrench), --speed max, 20 s (median of $RUNS)"
 s10=$(speed --takeoff 5 --max-time 20 --params params/paper_eq45_ecaa_scenario1.params \

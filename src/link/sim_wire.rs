@@ -118,7 +118,9 @@ impl TcpClient {
             Ok(c) => {
                 self.conn = Some(c);
                 self.retry = FIRST_RETRY;
-                (self.frames.clear(), self.ends.clear(), self.taken = 0);
+                self.frames.clear();
+                self.ends.clear();
+                self.taken = 0;
                 true
             }
             Err(_) => {
