@@ -272,10 +272,11 @@ impl SimLink {
         }
     }
 
-    /// A HEARTBEAT every second of wall time while the plant is silent.
+    /// A HEARTBEAT every second of wall time while the plant is silent (over TCP only while
+    /// connected: the connection itself sends one).
     fn heartbeat_if_due(&mut self, now: Instant) {
         let silent = self.last_rx.is_none_or(|t| now - t > LOST_AFTER);
-        if silent && self.last_heartbeat.is_none_or(|t| now - t >= HEARTBEAT_EVERY) {
+        if silent && self.wire.connected() && self.last_heartbeat.is_none_or(|t| now - t >= HEARTBEAT_EVERY) {
             self.heartbeat(now);
         }
     }

@@ -297,6 +297,14 @@ impl SimWire {
         }
     }
 
+    /// False while a TCP link has no connection (nothing can be sent yet).
+    pub fn connected(&self) -> bool {
+        match &self.0 {
+            Inner::Udp { .. } => true,
+            Inner::Tcp(t) => t.conn.is_some(),
+        }
+    }
+
     /// True when units already read wait to be taken (TCP: several steps in one read).
     pub fn queued(&self) -> bool {
         matches!(&self.0, Inner::Tcp(t) if !t.ends.is_empty())
