@@ -25,9 +25,14 @@ pub enum Profile {
     /// The paper's 2.4 kg vehicle, 1 kHz, truth messages every step.
     #[default]
     Paper,
-    /// A 1.0 kg small quad, quadratic thrust, 250 Hz, only HIL_SENSOR and HIL_GPS.
+    /// A 1.0 kg small quad, quadratic thrust, 250 Hz, only HIL_SENSOR and HIL_GPS, and a
+    /// [`GENERIC_REPLY_WINDOW_MS`] reply window instead of strict lockstep.
     Generic,
 }
+
+/// The generic profile's reply window, wall ms: like third-party plants that do not wait, it
+/// applies zero input to a step not answered within this time and moves on.
+pub const GENERIC_REPLY_WINDOW_MS: u64 = 10;
 
 impl Profile {
     /// The profile's scenario when no file is given.
@@ -37,6 +42,15 @@ impl Profile {
             Self::Generic => {
                 Scenario::from_toml_str(GENERIC_TOML, "generic.toml").expect("the shipped generic.toml is valid")
             }
+        }
+    }
+
+    /// The wall time the plant waits for an answer before it applies zero input and moves on
+    /// (None: strict lockstep, it waits for ever).
+    pub fn reply_window_ms(self) -> Option<u64> {
+        match self {
+            Self::Paper => None,
+            Self::Generic => Some(GENERIC_REPLY_WINDOW_MS),
         }
     }
 
