@@ -269,6 +269,8 @@ fn run_options(v: &VehicleArgs, plant: std::net::SocketAddr) -> anyhow::Result<r
         params,
         plan,
         home: Home::default(),
+        // No --home: the estimators take the first fix (our plant's is PX4's default home).
+        origin: None,
         log: v.log.clone(),
         log_dir: v.log_dir.clone().unwrap_or_else(|| params_dir.to_path_buf()),
         sim_args: String::new(),

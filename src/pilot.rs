@@ -21,7 +21,7 @@ use hil::Actuation;
 
 /// Parameters that the running loop cannot take while armed (the plant's rate and the
 /// actuator encoding are fixed for a flight).
-const FIXED_WHILE_ARMED: [Param; 3] = [Param::RATE_LOOP_HZ, Param::HIL_ACT_MODE, Param::POS_LOOP_HZ];
+const FIXED_WHILE_ARMED: [Param; 4] = [Param::RATE_LOOP_HZ, Param::HIL_ACT_MODE, Param::POS_LOOP_HZ, Param::EST_SOURCE];
 
 /// The vehicle: parameters, flight state machine, controllers.
 pub struct Pilot {
@@ -295,6 +295,12 @@ impl Pilot {
     /// The plant's battery reading (checked by the battery failsafe at the next step).
     pub fn set_battery(&mut self, reading: BatteryReading) {
         self.flight.battery.set_reading(reading);
+    }
+
+    /// Whether the estimator's horizontal position can be flown on (checked by the
+    /// position-loss failsafe at the next step).
+    pub fn set_position_valid(&mut self, valid: bool) {
+        self.flight.set_position_valid(valid);
     }
 
     /// The battery failsafe: reading, thresholds and level (telemetry).

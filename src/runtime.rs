@@ -8,8 +8,7 @@
 //! ([`crate::ulog`], which drops rather than waits), outgoing frames and file work through the
 //! I/O thread's queue.
 
-use crate::estimator::ground_truth::GroundTruth;
-use crate::estimator::StateEstimator;
+use crate::estimator::{Estimators, Source, StateEstimator};
 use crate::flight::plan::Plan;
 use crate::link::ground::mission::{self, PlanFiles};
 use crate::link::ground::outbox::status_text;
@@ -52,6 +51,8 @@ pub struct RunOptions {
     pub params: ParamStore,
     pub plan: Plan,
     pub home: Home,
+    /// The estimators' fixed local origin; None: the first valid fix sets it (EKF2's way).
+    pub origin: Option<Home>,
     /// CSV of the autopilot's measured state and commands at every step.
     pub log: Option<PathBuf>,
     /// Where the ULog flight logs go, `<log_dir>/log/<YYYY-MM-DD>/<HH_MM_SS>.ulg`
@@ -253,7 +254,8 @@ struct Vehicle {
     script: Option<Script>,
     /// Lockstep steps run.
     steps: u64,
-    estimator: GroundTruth,
+    /// Both estimators; EST_SOURCE picks the one flown on.
+    estimator: Estimators,
     pilot: Pilot,
     ground: GroundStation,
     log: Option<StepLog>,
@@ -274,7 +276,13 @@ impl Vehicle {
         if let Some(b) = self.sim.take_battery() {
             self.pilot.set_battery(crate::link::sim::battery_reading(&b));
         }
-        let cmd = match self.estimator.estimate(time_usec) {
+        let source = Source::of_param(self.pilot.params().get(crate::params::Param::EST_SOURCE));
+        let estimator = self.estimator.of(source);
+        let estimate = estimator.estimate(time_usec);
+        if estimate.is_some() {
+            self.pilot.set_position_valid(estimator.position_valid(time_usec));
+        }
+        let cmd = match estimate {
             Some(m) => self.pilot.step(time_usec, &m),
             None => Actuation::Off,
         };
@@ -467,7 +475,7 @@ impl Vehicle {
             journal: matches!(opts.params.get(crate::params::Param::SDLOG_MODE) as i32, 1 | 2).then(Recorder::default),
             script,
             steps: 0,
-            estimator: GroundTruth::new(opts.home),
+            estimator: Estimators::new(opts.origin),
             pilot: Pilot::new(opts.params.clone(), opts.plan.clone()),
             ground: GroundStation::new(opts.personality, opts.home, opts.params_file.clone()),
             log,

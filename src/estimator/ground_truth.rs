@@ -3,6 +3,8 @@
 //! HIL_STATE_QUATERNION is enough for any PX4-interface plant: position from lat/lon/alt
 //! (degE7 and mm, about 1 cm), velocity in cm/s. When the plant also sends ODOMETRY for the
 //! same step (ours does), its f32 position and velocity are used instead.
+//!
+//! The origin is fixed, or (None) the first HIL_STATE_QUATERNION's position.
 
 use super::StateEstimator;
 use crate::control::{Measurement, V3};
@@ -13,7 +15,7 @@ use mavlink::dialects::common::{MavMessage, HIL_STATE_QUATERNION_DATA, ODOMETRY_
 /// Ground-truth pass-through.
 #[derive(Clone, Debug)]
 pub struct GroundTruth {
-    plane: LocalTangentPlane,
+    plane: Option<LocalTangentPlane>,
     truth: Option<HIL_STATE_QUATERNION_DATA>,
     odometry: Option<ODOMETRY_DATA>,
 }
@@ -22,14 +24,19 @@ fn quaternion(q: [f32; 4]) -> [f64; 4] {
     q.map(f64::from)
 }
 
+fn geodetic(s: &HIL_STATE_QUATERNION_DATA) -> Geodetic {
+    Geodetic { lat: f64::from(s.lat) * 1e-7, lon: f64::from(s.lon) * 1e-7, alt: f64::from(s.alt) * 1e-3 }
+}
+
 fn v3(x: f32, y: f32, z: f32) -> V3 {
     V3::new(f64::from(x), f64::from(y), f64::from(z))
 }
 
 impl GroundTruth {
-    /// Positions of HIL_STATE_QUATERNION are taken relative to `home`.
-    pub fn new(home: Home) -> Self {
-        Self { plane: home.plane(), truth: None, odometry: None }
+    /// Positions of HIL_STATE_QUATERNION are taken relative to `origin` (None: the first
+    /// one's position).
+    pub fn new(origin: Option<Home>) -> Self {
+        Self { plane: origin.map(|h| h.plane()), truth: None, odometry: None }
     }
 
     fn from_odometry(o: &ODOMETRY_DATA) -> Measurement {
@@ -42,12 +49,12 @@ impl GroundTruth {
         }
     }
 
-    fn measure_truth(&self, s: &HIL_STATE_QUATERNION_DATA) -> Measurement {
+    fn measure_truth(plane: &LocalTangentPlane, s: &HIL_STATE_QUATERNION_DATA) -> Measurement {
         let (euler, _) = paper_attitude(&quaternion(s.attitude_quaternion));
-        let g = Geodetic { lat: f64::from(s.lat) * 1e-7, lon: f64::from(s.lon) * 1e-7, alt: f64::from(s.alt) * 1e-3 };
+        let g = geodetic(s);
         let velocity_ned = V3::new(f64::from(s.vx), f64::from(s.vy), f64::from(s.vz)) * 0.01;
         Measurement {
-            position: flip_yz(&V3::from(self.plane.to_ned(&g))),
+            position: flip_yz(&V3::from(plane.to_ned(&g))),
             velocity: flip_yz(&velocity_ned),
             euler,
             rates: flip_yz(&v3(s.rollspeed, s.pitchspeed, s.yawspeed)),
@@ -58,7 +65,13 @@ impl GroundTruth {
 impl StateEstimator for GroundTruth {
     fn observe(&mut self, message: MavMessage) {
         match message {
-            MavMessage::HIL_STATE_QUATERNION(s) => self.truth = Some(s),
+            MavMessage::HIL_STATE_QUATERNION(s) => {
+                if self.plane.is_none() {
+                    let g = geodetic(&s);
+                    self.plane = Some(Home { lat: g.lat, lon: g.lon, alt: g.alt }.plane());
+                }
+                self.truth = Some(s);
+            }
             MavMessage::ODOMETRY(o) => self.odometry = Some(o),
             _ => {}
         }
@@ -68,12 +81,20 @@ impl StateEstimator for GroundTruth {
         if let Some(o) = self.odometry.as_ref().filter(|o| o.time_usec == time_usec) {
             return Some(Self::from_odometry(o));
         }
-        self.truth.as_ref().map(|t| self.measure_truth(t))
+        Some(Self::measure_truth(self.plane.as_ref()?, self.truth.as_ref()?))
     }
 
     fn reset(&mut self) {
         self.truth = None;
         self.odometry = None;
+    }
+
+    fn origin(&self) -> Option<Home> {
+        self.plane.map(|p| *p.home())
+    }
+
+    fn position_valid(&self, _time_usec: u64) -> bool {
+        self.truth.is_some() || self.odometry.is_some()
     }
 }
 
@@ -93,7 +114,7 @@ mod tests {
         let (_, r) = paper_attitude(&q);
         let g = home.plane().to_geodetic(pos_ned.x, pos_ned.y, pos_ned.z);
         let qf = q.map(|c| c as f32);
-        let mut est = GroundTruth::new(home);
+        let mut est = GroundTruth::new(Some(home));
         est.observe(MavMessage::HIL_STATE_QUATERNION(HIL_STATE_QUATERNION_DATA {
             time_usec: 10,
             attitude_quaternion: qf,

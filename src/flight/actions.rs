@@ -14,6 +14,9 @@ impl Flight {
     /// action does not fit the current phase (the caller refuses it with that text).
     pub fn apply(&mut self, action: &Action, t: f64, m: &Measurement) -> Outcome {
         self.now = t;
+        if let Some(why) = self.needs_position(action) {
+            return Err(why);
+        }
         let was_mission = matches!(self.phase, Phase::Mission { .. });
         let mut adopt = true;
         let result = match *action {

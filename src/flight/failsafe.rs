@@ -7,7 +7,12 @@
 //!   COM_OBL_RC_ACT (PX4's default: position mode, a hold here), and a hold then lands after
 //!   COM_OBL_LAND_T (0: holds).
 //!
-//! Both timeouts are against the client's wall clock, so they are multiplied by the speed
+//! * **position loss**: the estimator's horizontal position goes invalid (no GPS for longer
+//!   than its dead reckoning lasts, EKF2_NOAID_TOUT): a vehicle in the air lands in place on
+//!   its vertical estimate (barometer), as PX4's descend; until the position is back, actions
+//!   that fly somewhere are refused ([`Flight::needs_position`]).
+//!
+//! The first two timeouts are against the client's wall clock, so they are multiplied by the speed
 //! factor ([`super::FlightLimits::client_timeout`]). Each failsafe is announced once
 //! ([`super::Event::Notice`]), shows as the mode it flies, and as
 //! [`Flight::failsafe`] (HEARTBEAT's system status CRITICAL) until a client takes over.
@@ -63,6 +68,7 @@ impl Reaction {
 pub enum Failsafe {
     DataLink,
     Offboard,
+    Position,
 }
 
 /// What the failsafes remember.
@@ -76,12 +82,53 @@ pub struct Watch {
     pub active: Option<Failsafe>,
     /// A failsafe hold lands at this time.
     pub land_at: Option<f64>,
+    /// The estimator's horizontal position is invalid.
+    pub position_lost: bool,
+    /// What the estimator last said (applied at the next update).
+    pub position_valid: Option<bool>,
 }
 
 impl Flight {
     /// A ground station's HEARTBEAT arrived (now).
     pub fn ground_station_heartbeat(&mut self) {
         self.watch.last_heartbeat = Some(self.now);
+    }
+
+    /// The estimator's verdict on its horizontal position (checked at the next update).
+    pub fn set_position_valid(&mut self, valid: bool) {
+        self.watch.position_valid = Some(valid);
+    }
+
+    /// True while the horizontal position is invalid.
+    pub fn position_lost(&self) -> bool {
+        self.watch.position_lost
+    }
+
+    /// The reason to refuse `action` while the horizontal position is invalid, if it needs one.
+    pub(super) fn needs_position(&self, action: &super::Action) -> Option<&'static str> {
+        use super::Action;
+        let fine = matches!(
+            action,
+            Action::Land | Action::Disarm | Action::Sticks(_) | Action::ChangeSpeed(_) | Action::Setpoint(_)
+        );
+        (self.watch.position_lost && !fine).then_some("no position estimate (GPS lost): only landing")
+    }
+
+    /// The position check of each update.
+    pub(super) fn check_position(&mut self, t: f64, m: &Measurement) {
+        let Some(valid) = self.watch.position_valid else { return };
+        if valid != self.watch.position_lost {
+            return;
+        }
+        self.watch.position_lost = !valid;
+        if valid {
+            self.notice("Position estimate regained".into(), false);
+            return;
+        }
+        let flying = self.flying() && !matches!(self.phase, Phase::Land { .. });
+        let reaction = if flying { Reaction::Land } else { Reaction::Warn };
+        self.react(Failsafe::Position, reaction, t, m);
+        self.notice(format!("Position estimate lost (no GPS): {}", reaction.describe()), true);
     }
 
     /// The failsafe flying the vehicle, if any.

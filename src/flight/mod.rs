@@ -448,6 +448,7 @@ impl Flight {
         let command = self.advance(t, m);
         self.check_fence(m);
         self.check_data_link(t, m);
+        self.check_position(t, m);
         self.check_failsafe_landing(t, m);
         self.check_battery(m);
         self.last_update = t;

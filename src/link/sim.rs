@@ -491,7 +491,7 @@ mod tests {
             let plant = UdpSocket::bind("127.0.0.1:0").unwrap();
             plant.set_read_timeout(Some(Duration::from_secs(2))).unwrap();
             let link = SimLink::connect(plant.local_addr().unwrap(), SpinMode::Never).unwrap();
-            Self { link, plant, estimator: GroundTruth::new(Home::default()), t0: Instant::now() }
+            Self { link, plant, estimator: GroundTruth::new(Some(Home::default())), t0: Instant::now() }
         }
 
         /// Step `time_usec` (ODOMETRY at x = time in ms, then HIL_SENSOR) arriving at `at_ms`.

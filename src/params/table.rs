@@ -211,4 +211,6 @@ parameters! {
     MPC_HTE_RANGE: Real32, 0.5, 0.05, 1.0, "", "Hover-thrust estimate bounded to +- this fraction of the modelled weight";
     // Identity: PX4's MAV_SYS_ID; `autopilot sim --count` sets it to instance + 1 per vehicle.
     MAV_SYS_ID: Int32, 1.0, 1.0, 255.0, "", "MAVLink system id of this vehicle (read at start: a change applies at the next start)";
+    // State estimation (src/estimator): PX4 flies on its sensors; the paper assumes full state.
+    EST_SOURCE: Int32, 0.0, 0.0, 1.0, "", "State source: 0 the sensor estimator (HIL_SENSOR + HIL_GPS, as PX4), 1 the simulator's ground truth (HIL_STATE_QUATERNION / ODOMETRY); refused while armed";
 }
