@@ -93,19 +93,22 @@ impl AttitudeFilter {
     }
 
     /// Advances by `dt` s with sample `s`; `accel_ned` is the vehicle's acceleration (NED,
-    /// m/s²) as far as known. The first sample aligns the filter.
-    pub fn update(&mut self, s: &ImuSample, accel_ned: &Vector3<f64>, dt: f64) {
+    /// m/s²) when known: None skips the gravity correction (the gyro, its bias learnt, carries
+    /// the tilt). The first sample aligns the filter.
+    pub fn update(&mut self, s: &ImuSample, accel_ned: Option<&Vector3<f64>>, dt: f64) {
         let Some(q) = self.q else {
             self.q = Self::align(s, self.declination);
             return;
         };
         let g = self.gains;
         let mut error = Vector3::zeros();
-        let expected_force = accel_ned - Vector3::new(0.0, 0.0, GRAVITY);
-        if let (Some(measured), Some(expected)) =
-            (s.accel.try_normalize(1e-6), (q.inverse() * expected_force).try_normalize(1e-6))
-        {
-            error += g.kp * measured.cross(&expected);
+        if let Some(accel) = accel_ned {
+            let expected_force = accel - Vector3::new(0.0, 0.0, GRAVITY);
+            if let (Some(measured), Some(expected)) =
+                (s.accel.try_normalize(1e-6), (q.inverse() * expected_force).try_normalize(1e-6))
+            {
+                error += g.kp * measured.cross(&expected);
+            }
         }
         let field = q * s.mag;
         if let Some(h) = Vector3::new(field.x, field.y, 0.0).try_normalize(1e-9) {
@@ -172,7 +175,7 @@ mod tests {
         let mut f = AttitudeFilter::new(AttitudeGains::default(), declination());
         for _ in 0..120_000 {
             let s = sample(&q, Vector3::zeros(), Vector3::zeros(), bias, &mut rng);
-            f.update(&s, &Vector3::zeros(), 1e-3);
+            f.update(&s, Some(&Vector3::zeros()), 1e-3);
         }
         assert!((f.bias() - bias).norm() < 2e-3, "bias {} vs {bias}", f.bias());
         assert!(angle(&f.attitude().unwrap(), &q) < 0.3);
@@ -187,7 +190,7 @@ mod tests {
         let mut worst: f64 = 0.0;
         for k in 0..20_000 {
             let s = sample(&q, rates, Vector3::zeros(), Vector3::zeros(), &mut rng);
-            f.update(&s, &Vector3::zeros(), 1e-3);
+            f.update(&s, Some(&Vector3::zeros()), 1e-3);
             if k > 100 {
                 worst = worst.max(angle(&f.attitude().unwrap(), &q));
             }
@@ -208,8 +211,8 @@ mod tests {
         let mut blind = f;
         for _ in 0..10_000 {
             let s = sample(&q, Vector3::zeros(), accel, Vector3::zeros(), &mut rng);
-            f.update(&s, &accel, 1e-3);
-            blind.update(&s, &Vector3::zeros(), 1e-3);
+            f.update(&s, Some(&accel), 1e-3);
+            blind.update(&s, Some(&Vector3::zeros()), 1e-3);
         }
         assert!(angle(&f.attitude().unwrap(), &q) < 0.5);
         // Without it, the filter drifts towards the apparent vertical (11 degrees off).

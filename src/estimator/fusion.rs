@@ -13,6 +13,10 @@
 //!   dead-reckon; the horizontal position stays valid for [`NO_AID_TIMEOUT_US`] (PX4's
 //!   EKF2_NOAID_TOUT) after the last fix, and jumps back to the GPS when a fix returns after
 //!   that.
+//! * The attitude filter's gravity reference needs the vehicle's acceleration, taken from the
+//!   GPS velocities: while the GPS is silent the gyro alone (its bias learnt) carries the tilt
+//!   through the dead reckoning; once the position is invalid (the vehicle lands in place,
+//!   hardly accelerating) gravity corrects it again, taken as the whole specific force.
 //! * Rates are the gyro's minus the estimated bias, unfiltered (the rate loop sees no lag).
 
 use super::attitude::{AttitudeFilter, AttitudeGains, ImuSample, GRAVITY};
@@ -130,10 +134,12 @@ impl SensorFusion {
         if !(imu.gyro.iter().chain(imu.accel.iter()).chain(imu.mag.iter()).all(|c| c.is_finite())) {
             return;
         }
-        if self.last_fix.is_some_and(|(t, _)| s.time_usec.saturating_sub(t) > GPS_ACCEL_STALE_US) {
+        let gps_silent = self.last_fix.is_some_and(|(t, _)| s.time_usec.saturating_sub(t) > GPS_ACCEL_STALE_US);
+        if gps_silent {
             self.gps_accel = Vector3::zeros();
         }
-        self.attitude.update(&imu, &self.gps_accel, dt);
+        let reckoning = gps_silent && !self.horizontal_lost;
+        self.attitude.update(&imu, (!reckoning).then_some(&self.gps_accel), dt);
         let (baro, now) = (baro_altitude(&s), s.time_usec);
         self.last_sensor = Some(s);
         let Some(q) = self.attitude.attitude() else { return };
@@ -230,5 +236,115 @@ impl StateEstimator for SensorFusion {
         self.axes.is_some()
             && !self.horizontal_lost
             && self.last_fix.is_some_and(|(t, _)| time_usec.saturating_sub(t) <= NO_AID_TIMEOUT_US)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::UnitQuaternion;
+
+    const FIELD: [f64; 3] = [0.21, 0.015, 0.42];
+
+    /// Ideal HIL_SENSOR of a vehicle of attitude `q` accelerating at `accel` (NED), with an
+    /// accelerometer bias `bias` (body), at height `height` above home.
+    fn sensor(t: u64, q: &UnitQuaternion<f64>, accel: Vector3<f64>, bias: Vector3<f64>, height: f64) -> HIL_SENSOR_DATA {
+        let f = q.inverse() * (accel - Vector3::new(0.0, 0.0, GRAVITY)) + bias;
+        let m = q.inverse() * Vector3::from(FIELD);
+        HIL_SENSOR_DATA {
+            time_usec: t,
+            xacc: f.x as f32,
+            yacc: f.y as f32,
+            zacc: f.z as f32,
+            xmag: m.x as f32,
+            ymag: m.y as f32,
+            zmag: m.z as f32,
+            pressure_alt: (Home::default().alt + height) as f32,
+            ..Default::default()
+        }
+    }
+
+    fn gps(t: u64, ned: Vector3<f64>, vel: Vector3<f64>) -> HIL_GPS_DATA {
+        let g = Home::default().plane().to_geodetic(ned.x, ned.y, ned.z);
+        let cm = |v: f64| (v * 100.0).round() as i16;
+        HIL_GPS_DATA {
+            time_usec: t,
+            lat: g.lat_e7(),
+            lon: g.lon_e7(),
+            alt: g.alt_mm(),
+            eph: 30,
+            epv: 30,
+            vn: cm(vel.x),
+            ve: cm(vel.y),
+            vd: cm(vel.z),
+            fix_type: 3,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn the_declination_is_that_of_the_plant_field() {
+        assert!((DECLINATION - FIELD[1].atan2(FIELD[0])).abs() < 1e-9);
+    }
+
+    #[test]
+    fn tracks_a_constant_acceleration_learns_the_vertical_bias_and_dead_reckons() {
+        let q = UnitQuaternion::from_euler_angles(0.0, 0.0, 0.5);
+        let (a, bias) = (Vector3::new(0.5, -0.2, 0.0), Vector3::new(0.0, 0.0, 0.15));
+        let mut est = SensorFusion::new(None);
+        assert!(est.estimate(0).is_none());
+        let truth = |t: f64| (a * t * t / 2.0, a * t);
+        let mut lost_at = None;
+        for k in 0..=30_000u64 {
+            let t = k as f64 * 1e-3;
+            let (p, v) = truth(t);
+            // GPS at 10 Hz for 20 s, then lost.
+            if k % 100 == 0 && k <= 20_000 {
+                est.observe(MavMessage::HIL_GPS(gps(k * 1000, p, v)));
+            }
+            est.observe(MavMessage::HIL_SENSOR(sensor(k * 1000, &q, a, bias, -p.z)));
+            if k == 20_000 {
+                let e = est.estimate(k * 1000).unwrap();
+                assert!((e.position - flip_yz(&p)).norm() < 0.05, "{} vs {p}", e.position);
+                assert!((e.velocity - flip_yz(&v)).norm() < 0.02, "{} vs {v}", e.velocity);
+                assert!((e.euler.z + 0.5).abs() < 0.01, "paper yaw {}", e.euler.z);
+                // A body-down bias on a level vehicle is a NED-down one.
+                let b = est.accel_bias().unwrap();
+                assert!((b.z - 0.15).abs() < 0.03, "bias {b}");
+                assert!(est.position_valid(k * 1000));
+            }
+            if lost_at.is_none() && k > 20_000 && !est.position_valid(k * 1000) {
+                lost_at = Some(t);
+                let e = est.estimate(k * 1000).unwrap();
+                assert!((e.position - flip_yz(&p)).norm() < 1.0, "5 s of dead reckoning: {} vs {p}", e.position);
+            }
+        }
+        // Dead reckoning holds for EKF2_NOAID_TOUT, then the position is declared invalid.
+        let lost = lost_at.expect("declared invalid");
+        assert!((lost - 25.0).abs() < 0.02, "invalid at {lost} s");
+        // The origin is the first fix: home.
+        let o = est.origin().unwrap();
+        assert!((o.lat - Home::default().lat).abs() < 1e-7 && (o.alt - Home::default().alt).abs() < 1e-3);
+    }
+
+    #[test]
+    fn a_fixed_origin_and_fixes_below_3d_are_respected() {
+        let origin = Home { lat: 47.0, lon: 8.0, alt: 400.0 };
+        let mut est = SensorFusion::new(Some(origin));
+        assert_eq!(est.origin(), Some(origin));
+        let q = UnitQuaternion::identity();
+        let mut no_fix = gps(0, Vector3::zeros(), Vector3::zeros());
+        no_fix.fix_type = 2;
+        est.observe(MavMessage::HIL_GPS(no_fix));
+        est.observe(MavMessage::HIL_SENSOR(sensor(0, &q, Vector3::zeros(), Vector3::zeros(), 0.0)));
+        assert!(est.estimate(0).is_none(), "a 2D fix gives no position");
+        est.observe(MavMessage::HIL_GPS(gps(1000, Vector3::zeros(), Vector3::zeros())));
+        est.observe(MavMessage::HIL_SENSOR(sensor(1000, &q, Vector3::zeros(), Vector3::zeros(), 0.0)));
+        let e = est.estimate(1000).unwrap();
+        // Home is 88 m higher and about 44 km north of that origin.
+        assert!((e.position.z - 88.0).abs() < 0.01 && e.position.x > 40_000.0, "{}", e.position);
+        est.reset();
+        assert_eq!(est.origin(), Some(origin));
+        assert!(est.estimate(1000).is_none());
     }
 }

@@ -165,4 +165,21 @@ mod tests {
             nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[0], q[1], q[2], q[3])).euler_angles();
         assert!(roll.abs() < 1e-12 && (pitch + 0.3).abs() < 1e-12);
     }
+
+    #[test]
+    fn without_a_fixed_origin_the_first_state_sets_it() {
+        let mut est = GroundTruth::new(None);
+        assert!(est.origin().is_none() && est.estimate(0).is_none());
+        let home = Home { lat: 47.5, lon: 8.5, alt: 500.0 };
+        let g = home.plane().to_geodetic(0.0, 0.0, 0.0);
+        let state = |lat, lon, alt| HIL_STATE_QUATERNION_DATA { attitude_quaternion: [1.0, 0.0, 0.0, 0.0], lat, lon, alt, ..Default::default() };
+        est.observe(MavMessage::HIL_STATE_QUATERNION(state(g.lat_e7(), g.lon_e7(), g.alt_mm())));
+        assert!(est.estimate(0).unwrap().position.norm() < 1e-9);
+        let up = home.plane().to_geodetic(10.0, 0.0, -3.0);
+        est.observe(MavMessage::HIL_STATE_QUATERNION(state(up.lat_e7(), up.lon_e7(), up.alt_mm())));
+        let p = est.estimate(0).unwrap().position;
+        assert!((p - V3::new(10.0, 0.0, 3.0)).norm() < 0.02, "{p}");
+        est.reset();
+        assert!((est.origin().unwrap().lat - 47.5).abs() < 1e-6, "a reset keeps the origin");
+    }
 }
