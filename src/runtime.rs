@@ -279,8 +279,9 @@ impl Vehicle {
         let source = Source::of_param(self.pilot.params().get(crate::params::Param::EST_SOURCE));
         let estimator = self.estimator.of(source);
         let estimate = estimator.estimate(time_usec);
+        let position_valid = estimator.position_valid(time_usec);
         if estimate.is_some() {
-            self.pilot.set_position_valid(estimator.position_valid(time_usec));
+            self.pilot.set_position_valid(position_valid);
         }
         let cmd = match estimate {
             Some(m) => self.pilot.step(time_usec, &m),
@@ -298,6 +299,10 @@ impl Vehicle {
         }
         self.ground.gps_fix = self.sim.gps_fix(time_usec);
         self.flight_log.step(time_usec, &self.pilot, &cmd);
+        if let (Some(flown), Some(truth)) = (estimate, self.estimator.truth.estimate(time_usec)) {
+            let source = u8::from(source == Source::GroundTruth);
+            self.flight_log.estimator_error(time_usec, &flown, &truth, source, position_valid);
+        }
         if let Some(truth) = self.sim.truth().filter(|t| t.time_usec == time_usec) {
             self.flight_log.truth(time_usec, &truth);
         }

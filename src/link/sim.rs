@@ -3,7 +3,8 @@
 //!
 //! The plant is the time master. Its step k ends with HIL_SENSOR (id 0), which triggers one
 //! control step, answered with HIL_ACTUATOR_CONTROLS stamped with the same `time_usec`. Every
-//! other message of the step goes to the state estimator (BATTERY_STATUS to [`SimLink::take_battery`]).
+//! other message of the step goes to the state estimator (BATTERY_STATUS to [`SimLink::take_battery`]),
+//! and the HIL_SENSOR of a new step last, after them.
 //!
 //! What a step's time means, against the last step answered (time t_a):
 //!
@@ -355,6 +356,9 @@ impl SimLink {
                 self.replies.append(&mut replies);
                 self.truth = truth.or(self.truth);
                 let time_usec = s.time_usec;
+                // After the step's other messages: the estimator predicts to this time, then
+                // applies the step's fix.
+                estimator.observe(MavMessage::HIL_SENSOR(s.clone()));
                 self.sensor = Some(s);
                 self.measure_interval(received_at);
                 SimEvent::Step { time_usec }

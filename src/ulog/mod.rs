@@ -21,6 +21,7 @@ pub mod sample;
 pub mod topics;
 pub mod writer;
 
+use crate::control::Measurement;
 use crate::link::ground::Outbox;
 use crate::params::{Param, ParamStore, ParamType};
 use crate::pilot::Pilot;
@@ -187,6 +188,8 @@ pub struct FlightLog {
     status: Schedule,
     /// `sim_truth`, at the rate-loop topics' rate.
     truth_schedule: Schedule,
+    /// `estimator_error`, at the position loop topics' rate.
+    error_schedule: Schedule,
     next_sync: u64,
     /// The parameters as last logged, and the pilot's generation of them.
     params: ParamStore,
@@ -230,6 +233,7 @@ impl FlightLog {
             outer: Schedule::default(),
             status: Schedule::default(),
             truth_schedule: Schedule::default(),
+            error_schedule: Schedule::default(),
             next_sync: 0,
             params: ParamStore::default(),
             params_generation: u64::MAX,
@@ -324,6 +328,20 @@ impl FlightLog {
         }
     }
 
+    /// The flown estimate `flown` against the truth `truth` at step `t` (`estimator_error`).
+    pub fn estimator_error(&mut self, t: u64, flown: &Measurement, truth: &Measurement, source: u8, valid: bool) {
+        if self.logging && self.error_schedule.due(t) {
+            let d = |a: &crate::control::V3, b: &crate::control::V3| [a.x - b.x, a.y - b.y, a.z - b.z];
+            let mut euler = d(&flown.euler, &truth.euler);
+            euler[2] = (euler[2] + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+            self.sink.write(TopicId::EstimatorError, t, |r| {
+                r.u64(t).f32s(euler).f32s(d(&flown.rates, &truth.rates));
+                r.f32s(d(&flown.position, &truth.position)).f32s(d(&flown.velocity, &truth.velocity));
+                r.u8(source).u8(u8::from(valid));
+            });
+        }
+    }
+
     /// Journal records of the replay (`crate::replay`), as `replay_input` samples; false (and
     /// nothing written) while no log runs.
     pub fn journal(&mut self, records: &[crate::replay::Record]) -> bool {
@@ -403,6 +421,7 @@ impl FlightLog {
         self.inner.set_rate(self.params.get(Param::SDLOG_RATE_INNER));
         self.truth_schedule.set_rate(self.params.get(Param::SDLOG_RATE_INNER));
         self.outer.set_rate(self.params.get(Param::SDLOG_RATE_OUTER));
+        self.error_schedule.set_rate(self.params.get(Param::SDLOG_RATE_OUTER));
         self.status.set_rate(self.params.get(Param::SDLOG_RATE_STAT));
     }
 

@@ -91,6 +91,12 @@ topics! {
     /// chunks, after `steps` lockstep steps.
     ReplayInput = "replay_input", Event,
         "uint64_t timestamp;uint64_t steps;uint16_t len;uint8_t more;uint8_t[200] data;";
+    /// The flown estimate minus the simulator's truth (paper frame: NWU, FLU, paper Euler angles,
+    /// rad, rad/s, m, m/s), the source flown (EST_SOURCE) and whether the horizontal position
+    /// is valid; at the position loop's rate, when the plant sends its truth.
+    EstimatorError = "estimator_error", Outer,
+        "uint64_t timestamp;float[3] euler;float[3] rates;float[3] position;float[3] velocity;\
+         uint8_t source;uint8_t position_valid;";
 }
 
 impl TopicId {
