@@ -46,7 +46,12 @@ impl Rig {
         let scenario = Scenario::sitl_default();
         let initial = scenario.plant.initial_state_or_zero();
         let sim = Simulation::new(&scenario, initial, 1000).unwrap();
-        Self { sim, pilot: Pilot::new(ParamStore::default(), Default::default()), est: Estimators::new(None), notices: Vec::new() }
+        Self {
+            sim,
+            pilot: Pilot::new(ParamStore::default(), Default::default()),
+            est: Estimators::new(None),
+            notices: Vec::new(),
+        }
     }
 
     fn step(&mut self) -> Option<Error> {
@@ -116,7 +121,10 @@ fn check(name: &str, samples: &[Error], bounds: [(f64, f64); 4]) {
     ];
     for ((what, (rms, max)), (rms_bound, max_bound)) in figures.iter().zip(bounds) {
         println!("{name}: {what}: rms {rms:.4}, max {max:.4}");
-        assert!(*rms < rms_bound && *max < max_bound, "{name}: {what}: rms {rms} (< {rms_bound}), max {max} (< {max_bound})");
+        assert!(
+            *rms < rms_bound && *max < max_bound,
+            "{name}: {what}: rms {rms} (< {rms_bound}), max {max} (< {max_bound})"
+        );
     }
 }
 

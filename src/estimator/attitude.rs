@@ -143,7 +143,13 @@ mod tests {
     }
 
     /// What ideal sensors on a vehicle of attitude `q` read, plus a constant gyro bias and noise.
-    fn sample(q: &UnitQuaternion<f64>, rates: Vector3<f64>, accel_ned: Vector3<f64>, bias: Vector3<f64>, rng: &mut SmallRng) -> ImuSample {
+    fn sample(
+        q: &UnitQuaternion<f64>,
+        rates: Vector3<f64>,
+        accel_ned: Vector3<f64>,
+        bias: Vector3<f64>,
+        rng: &mut SmallRng,
+    ) -> ImuSample {
         let mut n = || Vector3::new(rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5);
         ImuSample {
             gyro: rates + bias + n() * 0.01,

@@ -130,7 +130,11 @@ impl SensorFusion {
             None => 0.0,
         };
         let dt = if dt > MAX_DT { 0.0 } else { dt };
-        let imu = ImuSample { gyro: v3(s.xgyro, s.ygyro, s.zgyro), accel: v3(s.xacc, s.yacc, s.zacc), mag: v3(s.xmag, s.ymag, s.zmag) };
+        let imu = ImuSample {
+            gyro: v3(s.xgyro, s.ygyro, s.zgyro),
+            accel: v3(s.xacc, s.yacc, s.zacc),
+            mag: v3(s.xmag, s.ymag, s.zmag),
+        };
         if !(imu.gyro.iter().chain(imu.accel.iter()).chain(imu.mag.iter()).all(|c| c.is_finite())) {
             return;
         }
@@ -162,8 +166,10 @@ impl SensorFusion {
 
     /// A 3D fix, after the prediction to the step's time.
     fn on_fix(&mut self, g: &HIL_GPS_DATA) {
-        let geodetic = Geodetic { lat: f64::from(g.lat) * 1e-7, lon: f64::from(g.lon) * 1e-7, alt: f64::from(g.alt) * 1e-3 };
-        let plane = *self.plane.get_or_insert_with(|| Home { lat: geodetic.lat, lon: geodetic.lon, alt: geodetic.alt }.plane());
+        let geodetic =
+            Geodetic { lat: f64::from(g.lat) * 1e-7, lon: f64::from(g.lon) * 1e-7, alt: f64::from(g.alt) * 1e-3 };
+        let plane =
+            *self.plane.get_or_insert_with(|| Home { lat: geodetic.lat, lon: geodetic.lon, alt: geodetic.alt }.plane());
         let ned = Vector3::from(plane.to_ned(&geodetic));
         let vel = Vector3::new(f64::from(g.vn), f64::from(g.ve), f64::from(g.vd)) * 0.01;
         if let Some((t0, v0)) = self.last_fix {
@@ -248,7 +254,13 @@ mod tests {
 
     /// Ideal HIL_SENSOR of a vehicle of attitude `q` accelerating at `accel` (NED), with an
     /// accelerometer bias `bias` (body), at height `height` above home.
-    fn sensor(t: u64, q: &UnitQuaternion<f64>, accel: Vector3<f64>, bias: Vector3<f64>, height: f64) -> HIL_SENSOR_DATA {
+    fn sensor(
+        t: u64,
+        q: &UnitQuaternion<f64>,
+        accel: Vector3<f64>,
+        bias: Vector3<f64>,
+        height: f64,
+    ) -> HIL_SENSOR_DATA {
         let f = q.inverse() * (accel - Vector3::new(0.0, 0.0, GRAVITY)) + bias;
         let m = q.inverse() * Vector3::from(FIELD);
         HIL_SENSOR_DATA {

@@ -172,7 +172,13 @@ mod tests {
         assert!(est.origin().is_none() && est.estimate(0).is_none());
         let home = Home { lat: 47.5, lon: 8.5, alt: 500.0 };
         let g = home.plane().to_geodetic(0.0, 0.0, 0.0);
-        let state = |lat, lon, alt| HIL_STATE_QUATERNION_DATA { attitude_quaternion: [1.0, 0.0, 0.0, 0.0], lat, lon, alt, ..Default::default() };
+        let state = |lat, lon, alt| HIL_STATE_QUATERNION_DATA {
+            attitude_quaternion: [1.0, 0.0, 0.0, 0.0],
+            lat,
+            lon,
+            alt,
+            ..Default::default()
+        };
         est.observe(MavMessage::HIL_STATE_QUATERNION(state(g.lat_e7(), g.lon_e7(), g.alt_mm())));
         assert!(est.estimate(0).unwrap().position.norm() < 1e-9);
         let up = home.plane().to_geodetic(10.0, 0.0, -3.0);

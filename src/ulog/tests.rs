@@ -216,10 +216,12 @@ fn every_topic_of_a_flying_pilot_matches_its_format() {
     let mut pilot = flying_pilot(ParamStore::default());
     pilot.apply(&Action::Sticks(crate::flight::sticks::Sticks { forward: 0.5, ..Default::default() })).unwrap();
     fly(&mut log, &mut pilot, 0, 200);
-    // The topics fed from outside the pilot: the plant's truth report and the replay journal
-    // (one record of two chunks).
+    // The topics fed from outside the pilot: the plant's truth report, the estimator's error
+    // and the replay journal (one record of two chunks).
     let truth = crate::link::sim::SimTruth { time_usec: 200_000, inertia: [0.16, 0.16, 0.32], disturbance: [0.1; 3] };
     log.truth(200_000, &truth);
+    let m = crate::control::Measurement::default();
+    log.estimator_error(200_000, &m, &m, 0, true);
     assert!(log.journal(&[crate::replay::Record { steps: 200, time_usec: 200_000, bytes: vec![7; 300] }]));
     log.finish();
     let bytes = std::fs::read(&logs(&dir)[0]).unwrap();
