@@ -10,7 +10,7 @@
 //! * **position loss**: the estimator's horizontal position goes invalid (no GPS for longer
 //!   than its dead reckoning lasts, EKF2_NOAID_TOUT): a vehicle in the air lands in place on
 //!   its vertical estimate (barometer), as PX4's descend; until the position is back, actions
-//!   that fly somewhere are refused ([`Flight::needs_position`]).
+//!   that fly somewhere are refused.
 //!
 //! The first two timeouts are against the client's wall clock, so they are multiplied by the speed
 //! factor ([`super::FlightLimits::client_timeout`]). Each failsafe is announced once
