@@ -128,20 +128,24 @@ fn check(name: &str, samples: &[Error], bounds: [(f64, f64); 4]) {
     }
 }
 
-fn take_off(rig: &mut Rig) {
+fn take_off(rig: &mut Rig) -> Vec<Error> {
     // Until the first fix there is nothing to fly on.
     assert!(rig.run(0.05).is_empty() || rig.est.sensors.estimate(50_000).is_some());
     rig.run(1.0);
     assert!(rig.est.sensors.origin().is_some(), "the first fix set the origin");
     rig.apply(Action::Arm);
     rig.apply(Action::Takeoff { altitude: 5.0 });
-    rig.run(12.0);
+    rig.run(12.0)
 }
 
 #[test]
 fn hover_and_goto_on_the_sensor_estimate() {
     let mut rig = Rig::new();
-    take_off(&mut rig);
+    let climb = take_off(&mut rig);
+    check("take-off", &climb, [(1.0, 2.5), (0.012, 0.035), (0.1, 0.25), (0.1, 0.3)]);
+    let peak = climb.iter().map(|s| s.truth.position.z).fold(0.0, f64::max);
+    // The climb's overshoot is the controllers' (the estimate is within centimetres of it).
+    println!("take-off: true peak height {peak:.3} m");
     let hover = rig.run(10.0);
     check("hover", &hover, [(0.6, 1.0), (0.012, 0.03), (0.06, 0.1), (0.03, 0.05)]);
     let hover_error = stats(&hover, |s| (s.truth.position - V3::new(0.0, 0.0, 5.0)).norm());
@@ -165,7 +169,7 @@ fn hover_and_goto_on_the_sensor_estimate() {
 #[test]
 fn gps_loss_dead_reckons_then_lands() {
     let mut rig = Rig::new();
-    take_off(&mut rig);
+    let _ = take_off(&mut rig);
     let here = rig.sim.state().position;
     assert!(rig.sim.inject(FailureUnit::FAILURE_UNIT_SENSOR_GPS, FailureType::FAILURE_TYPE_OFF, 0));
     // Dead reckoning: the hold goes on, on the IMU alone, for the no-aid time out.
