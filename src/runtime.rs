@@ -8,8 +8,7 @@
 //! ([`crate::ulog`], which drops rather than waits), outgoing frames and file work through the
 //! I/O thread's queue.
 
-use crate::estimator::ground_truth::GroundTruth;
-use crate::estimator::StateEstimator;
+use crate::estimator::{Estimators, Source, StateEstimator};
 use crate::flight::plan::Plan;
 use crate::link::ground::mission::{self, PlanFiles};
 use crate::link::ground::outbox::status_text;
@@ -52,6 +51,8 @@ pub struct RunOptions {
     pub params: ParamStore,
     pub plan: Plan,
     pub home: Home,
+    /// The estimators' fixed local origin; None: the first valid fix sets it (EKF2's way).
+    pub origin: Option<Home>,
     /// CSV of the autopilot's measured state and commands at every step.
     pub log: Option<PathBuf>,
     /// Where the ULog flight logs go, `<log_dir>/log/<YYYY-MM-DD>/<HH_MM_SS>.ulg`
@@ -253,7 +254,8 @@ struct Vehicle {
     script: Option<Script>,
     /// Lockstep steps run.
     steps: u64,
-    estimator: GroundTruth,
+    /// Both estimators; EST_SOURCE picks the one flown on.
+    estimator: Estimators,
     pilot: Pilot,
     ground: GroundStation,
     log: Option<StepLog>,
@@ -274,7 +276,19 @@ impl Vehicle {
         if let Some(b) = self.sim.take_battery() {
             self.pilot.set_battery(crate::link::sim::battery_reading(&b));
         }
-        let cmd = match self.estimator.estimate(time_usec) {
+        let source = Source::of_param(self.pilot.params().get(crate::params::Param::EST_SOURCE));
+        let estimator = self.estimator.of(source);
+        let estimate = estimator.estimate(time_usec);
+        let position_valid = estimator.position_valid(time_usec);
+        if let Some(origin) = estimator.origin().filter(|o| *o != self.ground.home) {
+            // The plant's first fix: home and the local frame's origin, as PX4's EKF2 sets them.
+            self.ground.set_origin(origin);
+            self.flight_log.set_home(origin);
+        }
+        if estimate.is_some() {
+            self.pilot.set_position_valid(position_valid);
+        }
+        let cmd = match estimate {
             Some(m) => self.pilot.step(time_usec, &m),
             None => Actuation::Off,
         };
@@ -291,6 +305,10 @@ impl Vehicle {
         }
         self.ground.gps_fix = self.sim.gps_fix(time_usec);
         self.flight_log.step(time_usec, &self.pilot, &cmd);
+        if let (Some(flown), Some(truth)) = (estimate, self.estimator.truth.estimate(time_usec)) {
+            let source = u8::from(source == Source::GroundTruth);
+            self.flight_log.estimator_error(time_usec, &flown, &truth, source, position_valid);
+        }
         if let Some(truth) = truth {
             self.flight_log.truth(time_usec, &truth);
         }
@@ -468,7 +486,7 @@ impl Vehicle {
             journal: matches!(opts.params.get(crate::params::Param::SDLOG_MODE) as i32, 1 | 2).then(Recorder::default),
             script,
             steps: 0,
-            estimator: GroundTruth::new(opts.home),
+            estimator: Estimators::new(opts.origin),
             pilot: Pilot::new(opts.params.clone(), opts.plan.clone()),
             ground: GroundStation::new(opts.personality, opts.home, opts.params_file.clone()),
             log,

@@ -458,6 +458,7 @@ impl Flight {
         self.land.update(t, m, !matches!(command, Command::Off), descent_lag);
         self.check_fence(m);
         self.check_data_link(t, m);
+        self.check_position(t, m);
         self.check_failsafe_landing(t, m);
         self.check_battery(m);
         self.last_update = t;

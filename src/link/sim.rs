@@ -3,7 +3,8 @@
 //!
 //! The plant is the time master. Its step k ends with HIL_SENSOR (id 0), which triggers one
 //! control step, answered with HIL_ACTUATOR_CONTROLS stamped with the same `time_usec`. Every
-//! other message of the step goes to the state estimator (BATTERY_STATUS to [`SimLink::take_battery`]).
+//! other message of the step goes to the state estimator (BATTERY_STATUS to [`SimLink::take_battery`]),
+//! and the HIL_SENSOR of a new step last, after them.
 //!
 //! What a step's time means, against the last step answered (time t_a):
 //!
@@ -447,6 +448,9 @@ impl SimLink {
                 self.replies.append(&mut replies);
                 self.truth = truth.or(self.truth);
                 let time_usec = s.time_usec;
+                // After the step's other messages: the estimator predicts to this time, then
+                // applies the step's fix.
+                estimator.observe(MavMessage::HIL_SENSOR(s.clone()));
                 self.sensor = Some(s);
                 self.measure_interval(received_at);
                 SimEvent::Step { time_usec }
@@ -583,7 +587,7 @@ mod tests {
             let plant = UdpSocket::bind("127.0.0.1:0").unwrap();
             plant.set_read_timeout(Some(Duration::from_secs(2))).unwrap();
             let link = SimLink::connect(SimEndpoint::udp(plant.local_addr().unwrap()), SpinMode::Never).unwrap();
-            Self { link, plant, estimator: GroundTruth::new(Home::default()), t0: Instant::now() }
+            Self { link, plant, estimator: GroundTruth::new(Some(Home::default())), t0: Instant::now() }
         }
 
         /// Step `time_usec` (ODOMETRY at x = time in ms, then HIL_SENSOR) arriving at `at_ms`.

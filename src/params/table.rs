@@ -213,4 +213,6 @@ parameters! {
     MAV_SYS_ID: Int32, 1.0, 1.0, 255.0, "", "MAVLink system id of this vehicle (read at start: a change applies at the next start)";
     // The attitude feed-forward's limit (a set-point step asks for a rate spike otherwise).
     ATT_FF_MAX: Real32, 2.0, 0.0, 100.0, "rad/s", "Largest roll/pitch rate feed-forward of the attitude loop (0 = unlimited, the paper's)";
+    // State estimation (src/estimator): PX4 flies on its sensors; the paper assumes full state.
+    EST_SOURCE: Int32, 0.0, 0.0, 1.0, "", "State source: 0 the sensor estimator (HIL_SENSOR + HIL_GPS, as PX4), 1 the simulator's ground truth (HIL_STATE_QUATERNION / ODOMETRY); refused while armed";
 }
