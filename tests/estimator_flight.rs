@@ -60,8 +60,9 @@ impl Rig {
         if let Some(g) = m.gps {
             self.est.observe(MavMessage::HIL_GPS(g));
         }
-        self.est.observe(MavMessage::HIL_STATE_QUATERNION(m.state));
-        self.est.observe(MavMessage::ODOMETRY(m.odometry));
+        // The default scenario sends the truth every step (the reference the errors are taken against).
+        self.est.observe(MavMessage::HIL_STATE_QUATERNION(m.state.expect("the paper profile sends its state")));
+        self.est.observe(MavMessage::ODOMETRY(m.odometry.expect("the paper profile sends odometry")));
         self.est.observe(MavMessage::HIL_SENSOR(m.sensor));
         let estimate = self.est.sensors.estimate(t);
         let truth = self.est.truth.estimate(t).unwrap();

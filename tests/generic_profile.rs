@@ -1,18 +1,22 @@
 //! The autopilot flies the generic plant profile (`sitl --profile generic`: a 1.0 kg small
 //! quad, thrust quadratic in the command, 250 Hz lockstep) with each of the shipped parameter
 //! files `params/generic_{ecaa,new,pid}.params`: take-off to 5 m, hover, a 10 m goto with a
-//! 90° yaw change, land and disarm. Instances 120-122 (plant ports 4680-4682); a ground
-//! station on a free UDP port (`--gcs`) sees the HEARTBEATs.
+//! 90° yaw change, land and disarm, through the sensor estimator (the plant sends only
+//! HIL_SENSOR and HIL_GPS, with a 10 ms reply window instead of strict lockstep). The plant's
+//! home is Madrid, not PX4's default: HOME_POSITION must be the plant's first fix, and the goto
+//! goes east, where a wrong home's latitude would scale the distance. Instances 120-123 (plant
+//! ports 4680-4683); a ground station on a free UDP port (`--gcs`) listens.
 //!
-//! The plant sends the truth (`--state-messages`) for now: [`Sensing::Truth`]. Flights on
-//! HIL_SENSOR and HIL_GPS alone are [`Sensing::Sensors`], which drops that flag: set
-//! `GENERIC_SENSING=sensors` in the environment, or change [`SENSING`].
+//! `GENERIC_SENSING=truth` flies the same on the simulator's truth instead ([`Sensing::Truth`]:
+//! `--state-messages`, `EST_SOURCE 1`). A fourth flight keeps the estimator while the plant
+//! also sends HIL_STATE_QUATERNION with FLU rates (a bug of some plants), which must not
+//! matter.
 
 mod common;
 
 use common::*;
 use hil::datagram::parse_datagram;
-use mavlink::dialects::common::{MavMessage, MavModeFlag};
+use mavlink::dialects::common::{MavMessage, MavModeFlag, HOME_POSITION_DATA};
 use std::net::UdpSocket;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -34,7 +38,9 @@ const ALTITUDE: f64 = 5.0;
 const HOVER: (f64, f64) = (15.0, 25.0);
 /// When the goto starts and where it goes (paper frame, NWU), and the yaw it asks, rad.
 const GOTO_TIME: f64 = 25.0;
-const GOTO: [f64; 3] = [10.0, 0.0, ALTITUDE];
+/// 6 m north and 8 m east (the paper frame's y is west): east distances scale with the
+/// latitude of home, so a wrong home shows here.
+const GOTO: [f64; 3] = [6.0, -8.0, ALTITUDE];
 const GOTO_YAW: f64 = std::f64::consts::FRAC_PI_2;
 /// When the landing starts, and the end of the flight, s.
 const LAND_TIME: f64 = 45.0;
@@ -56,10 +62,15 @@ pub enum Sensing {
     Truth,
     /// Only HIL_SENSOR and HIL_GPS, the generic profile's own message set.
     Sensors,
+    /// The sensors, plus HIL_STATE_QUATERNION with FLU rates (`--state-rates-flu`), ignored.
+    SensorsWithFluState,
 }
 
 /// How these flights measure the state unless `GENERIC_SENSING` says otherwise.
-const SENSING: Sensing = Sensing::Truth;
+const SENSING: Sensing = Sensing::Sensors;
+
+/// The plant's home, far from PX4's default: the autopilot must take it from the first fix.
+const HOME: (f64, f64, f64) = (40.4168, -3.7038, 667.0);
 
 /// [`SENSING`], or `GENERIC_SENSING=truth|sensors`.
 fn sensing() -> Sensing {
@@ -99,22 +110,29 @@ fn plan() -> String {
     )
 }
 
-/// Collects the armed flag of every HEARTBEAT arriving on `socket` until `stop`.
-fn listen(socket: UdpSocket, stop: Arc<AtomicBool>) -> std::thread::JoinHandle<Vec<bool>> {
+/// What the ground station heard: the armed flag of every HEARTBEAT, and the last HOME_POSITION.
+type Heard = (Vec<bool>, Option<HOME_POSITION_DATA>);
+
+/// Collects what arrives on `socket` until `stop`.
+fn listen(socket: UdpSocket, stop: Arc<AtomicBool>) -> std::thread::JoinHandle<Heard> {
     socket.set_read_timeout(Some(Duration::from_millis(20))).unwrap();
     std::thread::spawn(move || {
-        let mut armed = Vec::new();
+        let (mut armed, mut home) = (Vec::new(), None);
         let mut buf = [0u8; 65536];
         loop {
             match socket.recv_from(&mut buf) {
                 Ok((n, _)) => {
                     for (_, m) in parse_datagram(&buf[..n]).frames {
-                        if let MavMessage::HEARTBEAT(h) = m {
-                            armed.push(h.base_mode.contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED));
+                        match m {
+                            MavMessage::HEARTBEAT(h) => {
+                                armed.push(h.base_mode.contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED))
+                            }
+                            MavMessage::HOME_POSITION(h) => home = Some(h),
+                            _ => {}
                         }
                     }
                 }
-                Err(_) if stop.load(Ordering::Relaxed) => return armed,
+                Err(_) if stop.load(Ordering::Relaxed) => return (armed, home),
                 Err(_) => {}
             }
         }
@@ -126,6 +144,11 @@ fn fly(name: &str, params: &str, instance: u16, sensing: Sensing) -> Figures {
     let dir = scratch(name);
     let (plan_file, truth, steps) = (dir.join("plan.toml"), dir.join("truth.csv"), dir.join("steps.csv"));
     std::fs::write(&plan_file, plan()).unwrap();
+    let home_file = dir.join("home.toml");
+    std::fs::write(&home_file, format!("[home]\nlat = {}\nlon = {}\nalt = {}\n", HOME.0, HOME.1, HOME.2)).unwrap();
+    let home_arg = format!("--sitl-arg=--scenario={}", home_file.display());
+    let truth_params = dir.join("truth.params");
+    std::fs::write(&truth_params, "1\t1\tEST_SOURCE\t1\t6\n").unwrap();
     let gcs = UdpSocket::bind("127.0.0.1:0").unwrap();
     let gcs_addr = gcs.local_addr().unwrap().to_string();
     let stop = Arc::new(AtomicBool::new(false));
@@ -150,20 +173,36 @@ fn fly(name: &str, params: &str, instance: u16, sensing: Sensing) -> Figures {
         "--gcs",
         &gcs_addr,
         "--sitl-arg=--profile=generic",
+        &home_arg,
     ];
-    if sensing == Sensing::Truth {
-        args.push("--sitl-arg=--state-messages");
+    match sensing {
+        Sensing::Truth => args.extend(["--sitl-arg=--state-messages", "--params", truth_params.to_str().unwrap()]),
+        Sensing::Sensors => {}
+        Sensing::SensorsWithFluState => args.extend(["--sitl-arg=--state-messages", "--sitl-arg=--state-rates-flu"]),
     }
     let (out, _) = run_sim_in(&dir, Duration::from_secs(180), &args);
     assert!(out.contains("generic small quad") && out.contains("rate 250 Hz"), "the generic plant at 250 Hz: {out}");
     std::thread::sleep(Duration::from_millis(100));
     stop.store(true, Ordering::Relaxed);
-    let heartbeats = listener.join().unwrap();
+    let (heartbeats, home) = listener.join().unwrap();
+    let home = home.expect("HOME_POSITION heard");
+    let (lat, lon, alt) =
+        (f64::from(home.latitude) * 1e-7, f64::from(home.longitude) * 1e-7, f64::from(home.altitude) * 1e-3);
+    assert!(
+        (lat - HOME.0).abs() < 1e-6 && (lon - HOME.1).abs() < 1e-6 && (alt - HOME.2).abs() < 0.05,
+        "home is the plant's first fix: {lat}, {lon}, {alt}"
+    );
     figures(&read_csv(&truth), &read_csv(&steps), &heartbeats)
 }
 
 fn distance(r: &[f64], p: [f64; 3]) -> f64 {
     ((r[X] - p[0]).powi(2) + (r[Y] - p[1]).powi(2) + (r[Z] - p[2]).powi(2)).sqrt()
+}
+
+/// How far past the goto's target `r` is, along the goto's direction, m.
+fn past(r: &[f64]) -> f64 {
+    let length = GOTO[0].hypot(GOTO[1]);
+    ((r[X] - GOTO[0]) * GOTO[0] + (r[Y] - GOTO[1]) * GOTO[1]) / length
 }
 
 fn figures(rows: &[Vec<f64>], steps: &[Vec<f64>], heartbeats: &[bool]) -> Figures {
@@ -183,7 +222,7 @@ fn figures(rows: &[Vec<f64>], steps: &[Vec<f64>], heartbeats: &[bool]) -> Figure
     Figures {
         hover_rms,
         hover_max: hover.iter().copied().fold(0.0, f64::max),
-        overshoot: goto.iter().map(|r| r[X] - GOTO[0]).fold(f64::MIN, f64::max),
+        overshoot: goto.iter().map(|r| past(r)).fold(f64::MIN, f64::max),
         settle: outside - GOTO_TIME,
         arrival: distance(at_land, GOTO),
         yaw: at_land[PSI],
@@ -196,12 +235,16 @@ fn figures(rows: &[Vec<f64>], steps: &[Vec<f64>], heartbeats: &[bool]) -> Figure
 }
 
 fn flies_the_generic_quad(law: &str, instance: u16) {
+    flies_the_generic_quad_on(law, instance, sensing());
+}
+
+fn flies_the_generic_quad_on(law: &str, instance: u16, sensing: Sensing) {
     let params = format!("generic_{law}.params");
-    let f = fly(&format!("generic-{law}"), &params, instance, sensing());
+    let f = fly(&format!("generic-{law}"), &params, instance, sensing);
     println!(
         "generic {law} ({:?}): hover rms {:.2} mm, max {:.2} mm; goto overshoot {:.1} mm, settle ({} m) {:.2} s, \
          arrival {:.1} mm, yaw {:.3} deg; end z {:.3} m, speed {:.3} m/s, thrust {}, heartbeats armed {} last {:?}",
-        sensing(),
+        sensing,
         f.hover_rms * 1e3,
         f.hover_max * 1e3,
         f.overshoot * 1e3,
@@ -217,12 +260,21 @@ fn flies_the_generic_quad(law: &str, instance: u16) {
     );
     assert!(f.hover_max < HOVER_MAX, "{law}: hover error up to {} m", f.hover_max);
     assert!(f.overshoot < ARRIVAL_RADIUS, "{law}: goto overshoot {} m", f.overshoot);
-    assert!(f.settle < 12.0, "{law}: the goto settles within {ARRIVAL_RADIUS} m after {} s", f.settle);
+    assert!(f.settle < settle_limit(sensing), "{law}: the goto settles within {ARRIVAL_RADIUS} m after {} s", f.settle);
     assert!(f.arrival < ARRIVAL_RADIUS, "{law}: {} m from the target at {LAND_TIME} s", f.arrival);
     assert!((f.yaw - GOTO_YAW).abs() < YAW_TOLERANCE, "{law}: yaw {} deg", f.yaw.to_degrees());
     assert!(f.final_z < GROUND && f.final_speed < 0.01, "{law}: on the ground at rest, z {}", f.final_z);
     assert_eq!(f.final_thrust, 0.0, "{law}: the motors are stopped");
     assert!(f.armed_seen && f.last_armed == Some(false), "{law}: armed, then disarmed ({:?})", f.last_armed);
+}
+
+/// s: a goto settles within [`ARRIVAL_RADIUS`] this soon (on the estimate the vehicle lags
+/// its estimate's velocity error during the move, and the GPS corrections settle it).
+fn settle_limit(sensing: Sensing) -> f64 {
+    match sensing {
+        Sensing::Truth => 12.0,
+        Sensing::Sensors | Sensing::SensorsWithFluState => 16.0,
+    }
 }
 
 #[test]
@@ -238,6 +290,11 @@ fn the_new_scheme_flies_the_generic_quad() {
 #[test]
 fn pid_flies_the_generic_quad() {
     flies_the_generic_quad("pid", 122);
+}
+
+#[test]
+fn flu_rates_in_the_plants_state_message_do_not_matter_on_the_estimator() {
+    flies_the_generic_quad_on("ecaa", 123, Sensing::SensorsWithFluState);
 }
 
 #[test]

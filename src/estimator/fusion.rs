@@ -36,13 +36,13 @@ pub const FIX_3D: u8 = 3;
 /// PX4's default home (PX4 looks it up in the World Magnetic Model by position).
 pub const DECLINATION: f64 = 0.071_307_465;
 /// GPS user range error, m: σ of a position is this times the DOP (eph, epv / 100).
-const GPS_UERE: f64 = 0.5;
+const GPS_UERE: f64 = 0.3;
 /// Smallest σ of a GPS position, m (degE7 and mm quantize at about 1 cm).
-const GPS_MIN_SIGMA: f64 = 0.1;
+const GPS_MIN_SIGMA: f64 = 0.05;
 /// σ of a GPS velocity, m/s.
 const GPS_VEL_SIGMA: f64 = 0.1;
 /// σ of the barometer's height, m (0.01 hPa is about 8 cm near sea level).
-const BARO_SIGMA: f64 = 0.15;
+const BARO_SIGMA: f64 = 0.3;
 /// A step longer than this (a pause of the plant) is not integrated, s.
 const MAX_DT: f64 = 0.1;
 /// The GPS-derived acceleration is forgotten after this long without a fix, µs.
