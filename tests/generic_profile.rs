@@ -110,14 +110,15 @@ fn plan() -> String {
     )
 }
 
-/// What the ground station heard: the armed flag of every HEARTBEAT, and the last HOME_POSITION.
-type Heard = (Vec<bool>, Option<HOME_POSITION_DATA>);
+/// What the ground station heard: the armed flag of every HEARTBEAT, the last HOME_POSITION
+/// and every STATUSTEXT.
+type Heard = (Vec<bool>, Option<HOME_POSITION_DATA>, Vec<String>);
 
 /// Collects what arrives on `socket` until `stop`.
 fn listen(socket: UdpSocket, stop: Arc<AtomicBool>) -> std::thread::JoinHandle<Heard> {
     socket.set_read_timeout(Some(Duration::from_millis(20))).unwrap();
     std::thread::spawn(move || {
-        let (mut armed, mut home) = (Vec::new(), None);
+        let (mut armed, mut home, mut texts) = (Vec::new(), None, Vec::new());
         let mut buf = [0u8; 65536];
         loop {
             match socket.recv_from(&mut buf) {
@@ -128,11 +129,12 @@ fn listen(socket: UdpSocket, stop: Arc<AtomicBool>) -> std::thread::JoinHandle<H
                                 armed.push(h.base_mode.contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED))
                             }
                             MavMessage::HOME_POSITION(h) => home = Some(h),
+                            MavMessage::STATUSTEXT(t) => texts.push(t.text.to_str().unwrap_or_default().to_string()),
                             _ => {}
                         }
                     }
                 }
-                Err(_) if stop.load(Ordering::Relaxed) => return (armed, home),
+                Err(_) if stop.load(Ordering::Relaxed) => return (armed, home, texts),
                 Err(_) => {}
             }
         }
@@ -184,7 +186,7 @@ fn fly(name: &str, params: &str, instance: u16, sensing: Sensing) -> Figures {
     assert!(out.contains("generic small quad") && out.contains("rate 250 Hz"), "the generic plant at 250 Hz: {out}");
     std::thread::sleep(Duration::from_millis(100));
     stop.store(true, Ordering::Relaxed);
-    let (heartbeats, home) = listener.join().unwrap();
+    let (heartbeats, home, _) = listener.join().unwrap();
     let home = home.expect("HOME_POSITION heard");
     let (lat, lon, alt) =
         (f64::from(home.latitude) * 1e-7, f64::from(home.longitude) * 1e-7, f64::from(home.altitude) * 1e-3);
@@ -332,4 +334,42 @@ fn the_parameter_files_model_the_generic_airframe() {
             assert_eq!(store.get(p), f64::from(v as f32), "{law}: {p:?}");
         }
     }
+}
+
+#[test]
+fn a_plant_stepping_at_another_rate_is_flown_in_its_seconds_and_announced() {
+    // The generic plant at its own 250 Hz, the autopilot configured for 1 kHz (RATE_LOOP_HZ and
+    // POS_LOOP_HZ 1000): the loops take their sample times from the plant's stamps, so it
+    // hovers as well as at 250 Hz, and a STATUSTEXT warns of the mismatch.
+    let dir = scratch("generic-rate");
+    let (truth, rates) = (dir.join("truth.csv"), dir.join("rates.params"));
+    std::fs::write(&rates, "1\t1\tRATE_LOOP_HZ\t1000\t6\n1\t1\tPOS_LOOP_HZ\t1000\t6\n").unwrap();
+    let gcs = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let gcs_addr = gcs.local_addr().unwrap().to_string();
+    let stop = Arc::new(AtomicBool::new(false));
+    let listener = listen(gcs, Arc::clone(&stop));
+    let plant_args = ["--profile", "generic", "--instance", "124", "--speed", "max", "--max-time", "25", "--log"];
+    let plant = spawn(&sitl_bin(), &[&plant_args[..], &[truth.to_str().unwrap()]].concat());
+    let params = repo().join("params/generic_ecaa.params");
+    let ap_args = ["run", "--instance", "124", "--sim", "127.0.0.1:4684", "--takeoff", "5", "--gcs", &gcs_addr];
+    let ap = spawn(
+        &autopilot_bin(),
+        &[&ap_args[..], &["--params", params.to_str().unwrap(), "--params", rates.to_str().unwrap()]].concat(),
+    );
+    let out = plant.wait_with_output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    std::thread::sleep(Duration::from_millis(200));
+    terminate(&ap);
+    ap.wait_with_output().unwrap();
+    stop.store(true, Ordering::Relaxed);
+    let (_, _, texts) = listener.join().unwrap();
+    assert!(
+        texts.iter().any(|t| t.contains("Plant steps at 250 Hz") && t.contains("RATE_LOOP_HZ is 1000")),
+        "a warning names both rates: {texts:?}"
+    );
+    let rows = read_csv(&truth);
+    let hover: Vec<f64> = rows.iter().filter(|r| r[T] >= 15.0).map(|r| distance(r, [0.0, 0.0, ALTITUDE])).collect();
+    let worst = hover.iter().copied().fold(0.0, f64::max);
+    println!("generic plant at 250 Hz under RATE_LOOP_HZ 1000: hover error max {:.1} mm", worst * 1e3);
+    assert!(!hover.is_empty() && worst < HOVER_MAX, "hover error {worst} m");
 }

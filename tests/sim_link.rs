@@ -35,10 +35,13 @@ fn counter(text: &str, key: &str) -> u64 {
 fn a_hover_over_tcp_holds_position_within_2_cm() {
     let dir = scratch("tcp-hover");
     let log = dir.join("truth.csv");
+    let truth = ground_truth_params(&dir);
     let (out, err) = run_sim_in(
         &dir,
         Duration::from_secs(120),
         &[
+            "--params",
+            &truth,
             "--instance",
             "115",
             "--hil-transport",
@@ -122,10 +125,13 @@ fn a_second_tcp_connection_is_refused_while_the_first_is_alive() {
 fn a_plant_with_a_10_ms_reply_window_hovers_without_missing_answers() {
     let dir = scratch("reply-window");
     let log = dir.join("truth.csv");
+    let truth = ground_truth_params(&dir);
     let (_, err) = run_sim_in(
         &dir,
         Duration::from_secs(60),
         &[
+            "--params",
+            &truth,
             "--instance",
             "118",
             "--takeoff",

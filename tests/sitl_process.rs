@@ -11,13 +11,6 @@ const T: usize = 0;
 const X: usize = 1;
 const Z: usize = 3;
 
-/// A parameter file in `dir` that flies on the simulator's ground truth (EST_SOURCE 1).
-fn ground_truth_params(dir: &std::path::Path) -> String {
-    let path = dir.join("truth.params");
-    std::fs::write(&path, "1\t1\tEST_SOURCE\t1\t6\n").unwrap();
-    path.to_str().unwrap().to_string()
-}
-
 #[test]
 fn hover_holds_position_within_2_cm() {
     // The controllers' precision on exact state: the ground truth (the sensor estimate's own

@@ -6,6 +6,14 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
+/// A parameter file in `dir` that flies on the simulator's ground truth (EST_SOURCE 1), for
+/// tests of the controllers or the link that need exact state.
+pub fn ground_truth_params(dir: &Path) -> String {
+    let path = dir.join("truth.params");
+    std::fs::write(&path, "1\t1\tEST_SOURCE\t1\t6\n").unwrap();
+    path.to_str().unwrap().to_string()
+}
+
 pub fn autopilot_bin() -> PathBuf {
     PathBuf::from(env!("CARGO_BIN_EXE_autopilot"))
 }
