@@ -48,6 +48,8 @@ struct RunJson<'a> {
     diverged: Option<&'a super::closed_loop::Divergence>,
     fitness: Fitness,
     fitness_desired_mean: Fitness,
+    /// Documented (and written) as `effort_0_T`: the effort over [0, T].
+    #[serde(rename = "effort_0_T")]
     effort_0_t: super::metrics::Effort,
     effort_window: super::metrics::Effort,
 }
@@ -346,4 +348,82 @@ pub fn summary_json(settings: &Settings, runs: &[StudyRun], claims: &[Claim]) ->
         })
         .collect();
     serde_json::json!({ "schema": 1, "settings": settings, "runs": runs, "claims": claims })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::experiment::closed_loop::simulate;
+    use crate::experiment::setup::{paper_run, Mode, Variant};
+
+    fn keys(v: &serde_json::Value) -> Vec<&str> {
+        let mut k: Vec<&str> = v.as_object().expect("an object").keys().map(String::as_str).collect();
+        k.sort_unstable();
+        k
+    }
+
+    #[test]
+    fn summary_json_has_the_documented_layout() {
+        let mut spec = paper_run(1, 0, Variant::Ecaa, Mode::Continuous { dt: 1e-4 });
+        (spec.duration, spec.fitness_window) = (0.02, (0.0, 0.02));
+        let run = StudyRun {
+            scenario: 1,
+            initial_condition: 1,
+            controller: "ecaa",
+            mode: "continuous",
+            period: 1e-4,
+            result: simulate(&spec),
+        };
+        let settings = Settings {
+            dt: 1e-4,
+            ts: 1e-3,
+            substeps: 10,
+            duration: 0.02,
+            fitness_window: [0.0, 0.02],
+            trajectory: "helix".into(),
+        };
+        let claim = Claim {
+            claim: "c".into(),
+            mode: "continuous".into(),
+            paper: "p".into(),
+            ours: "o".into(),
+            reproduced: true,
+        };
+        let doc = summary_json(&settings, &[run], &[claim]);
+        // The layout in this module's documentation, key for key.
+        assert_eq!(keys(&doc), ["claims", "runs", "schema", "settings"]);
+        assert_eq!(doc["schema"], 1);
+        assert_eq!(keys(&doc["settings"]), ["dt", "duration", "fitness_window", "substeps", "trajectory", "ts"]);
+        let r = &doc["runs"][0];
+        let mut documented = [
+            "label",
+            "scenario",
+            "initial_condition",
+            "controller",
+            "mode",
+            "period",
+            "steps",
+            "wall_time_s",
+            "steps_per_second",
+            "diverged",
+            "fitness",
+            "fitness_desired_mean",
+            "effort_0_T",
+            "effort_window",
+        ];
+        documented.sort_unstable();
+        assert_eq!(keys(r), documented);
+        assert_eq!(keys(&r["fitness"]), ["average", "p", "q", "r"]);
+        for effort in ["effort_0_T", "effort_window"] {
+            let e = &r[effort];
+            assert_eq!(
+                keys(e),
+                ["integral_abs", "integral_sq", "l2", "sum_abs", "sum_sq", "total_variation"],
+                "{effort}"
+            );
+            assert_eq!(keys(&e["integral_sq"]), ["p", "q", "r", "total"], "{effort}");
+        }
+        assert!(r["diverged"].is_null());
+        assert_eq!(keys(&doc["claims"][0]), ["claim", "mode", "ours", "paper", "reproduced"]);
+    }
 }
