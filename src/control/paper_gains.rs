@@ -81,7 +81,8 @@ pub fn paper_config(set: GainSet, assignment: GainAssignment) -> ControlConfig {
     c.new_scheme.lambda1 = V3::repeat(new_gains[0]);
     c.new_scheme.lambda2 = V3::repeat(new_gains[1]);
     c.new_scheme.lambda3 = V3::repeat(new_gains[2]);
-    // The baselines get the same linear bandwidth.
+    // The baselines get the same linear bandwidth as the adaptive laws in each scenario (the
+    // ASMC's c is K1 also in scenario 2, 675/900/1125, by choice; the report says so).
     c.asmc.c = p.k1;
     c.pid.kp = p.k1;
     c.pid.ki = p.k1 * 20.0;

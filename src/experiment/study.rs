@@ -101,6 +101,14 @@ pub fn run_study(opts: &StudyOptions) -> anyhow::Result<StudyOutput> {
                eq (50). Gains (45)/(46) and (48)/(49) mapped to the schemes as the paper's sentences say \
                (its Λ and Γ symbols are swapped). Effort: ∫τ² dt over [0, 7] s (the paper does not define it; \
                the other candidates are in summary.json). Fitness: eq (47) on [0.1, 7] s.\n\n";
+    report += "**The ASMC is a stand-in.** The paper's reference for its adaptive sliding-mode baseline \
+               is not available, so ours is the standard adaptive-switching-gain SMC (Plestan et al. \
+               2010 by default) on the same rate-tracking problem. Its linear gain c is the scenario's \
+               K1 (scenario 1: 900, 1200, 1500; scenario 2: 675, 900, 1125), i.e. the same linear \
+               bandwidth as the adaptive laws in each scenario, not a fixed (900, 1200, 1500): the \
+               comparison is then between the ways each law handles the uncertainty, at equal \
+               bandwidth. Its numbers depend on dt (the switching term chatters at the integration \
+               or sampling rate), so its effort is not comparable across step sizes.\n\n";
     if !opts.yaw_sine {
         report += "With ψd ≡ 0 the desired yaw rate r_d is tiny and the r fitness of eq (47) is \
                    ill-conditioned (it can be negative); run with `--yaw-sine` for ψd = 0.2 sin 0.5t.\n\n";
