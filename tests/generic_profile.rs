@@ -242,7 +242,7 @@ fn flies_the_generic_quad(law: &str, instance: u16) {
 
 fn flies_the_generic_quad_on(law: &str, instance: u16, sensing: Sensing) {
     let params = format!("generic_{law}.params");
-    let f = fly(&format!("generic-{law}"), &params, instance, sensing);
+    let f = fly(&format!("generic-{law}-{instance}"), &params, instance, sensing);
     println!(
         "generic {law} ({:?}): hover rms {:.2} mm, max {:.2} mm; goto overshoot {:.1} mm, settle ({} m) {:.2} s, \
          arrival {:.1} mm, yaw {:.3} deg; end z {:.3} m, speed {:.3} m/s, thrust {}, heartbeats armed {} last {:?}",
