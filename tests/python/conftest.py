@@ -230,10 +230,17 @@ def pytest_runtest_makereport(item, call):
 @pytest.fixture
 def sitl(request, tmp_path):
     """A fresh SITL for one test: ``request.param`` is the personality (px4 | ardupilot) and the
-    test module's ``SITL_INSTANCES`` maps it to the instance number."""
+    test module's ``SITL_INSTANCES`` maps it to the instance number; a module that sets
+    ``SITL_GROUND_TRUTH = True`` flies on the simulator's truth instead of the estimator."""
     personality = request.param
     instance = request.module.SITL_INSTANCES[personality]
-    s = start_sitl(instance, personality, tmp_path)
+    extra = ()
+    if getattr(request.module, "SITL_GROUND_TRUTH", False):
+        # The module tests flight logic on exact state: EST_SOURCE 1 (the simulator's truth).
+        truth = tmp_path / "ground-truth.params"
+        truth.write_text("1\t1\tEST_SOURCE\t1\t6\n")
+        extra = ("--params", str(truth))
+    s = start_sitl(instance, personality, tmp_path, extra)
     try:
         yield s
     finally:

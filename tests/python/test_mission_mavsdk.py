@@ -27,6 +27,9 @@ from mavsdk.plugins.telemetry import FlightMode, LandedState, Telemetry
 from conftest import HOME_AMSL, HOME_LAT, HOME_LON, offset_latlon
 from test_mavsdk import Drone
 
+# The mission flight checks headings to 15 degrees on every leg: mission logic on exact state.
+# (On the sensor estimator, the default, the leg after WP2's turn starts up to 15 degrees off.)
+SITL_GROUND_TRUTH = True
 SITL_INSTANCES = {"px4": 9, "ardupilot": 10}
 
 pytestmark = pytest.mark.timeout(240)
