@@ -305,7 +305,9 @@ impl Vehicle {
         }
         self.ground.gps_fix = self.sim.gps_fix(time_usec);
         self.flight_log.step(time_usec, &self.pilot, &cmd);
-        if let (Some(flown), Some(truth)) = (estimate, self.estimator.truth.estimate(time_usec)) {
+        // The truth's estimate is only worked out while a log wants the difference.
+        let truth_estimate = if self.flight_log.logging() { self.estimator.truth.estimate(time_usec) } else { None };
+        if let (Some(flown), Some(truth)) = (estimate, truth_estimate) {
             let source = u8::from(source == Source::GroundTruth);
             self.flight_log.estimator_error(time_usec, &flown, &truth, source, position_valid);
         }

@@ -13,8 +13,6 @@ use autopilot::params::ParamStore;
 use autopilot::pilot::Pilot;
 use hil::Actuation;
 use mavlink::dialects::common::{FailureType, FailureUnit, MavMessage};
-use nalgebra::Vector4;
-use plant::ActuatorInput;
 use sitl::scenario::Scenario;
 use sitl::sim::Simulation;
 use std::f64::consts::PI;
@@ -78,12 +76,7 @@ impl Rig {
                 self.notices.push(text);
             }
         }
-        let input = match act {
-            Actuation::Off => ActuatorInput::Motors(Vector4::zeros()),
-            Actuation::Motors(c) => ActuatorInput::Motors(Vector4::from(c)),
-            Actuation::Wrench { thrust, torque } => ActuatorInput::Wrench { thrust, torque },
-        };
-        self.sim.advance(input);
+        self.sim.advance(sitl::link::plant_input(act));
         estimate.map(|e| {
             let d = e.euler - truth.euler;
             Error {
