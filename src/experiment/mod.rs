@@ -5,8 +5,9 @@
 //!   [`crate::control`]),
 //! * [`metrics`]: fitness (47) and torque effort,
 //! * [`series`], [`plots`]: recorded signals as CSV, PNG and SVG,
-//! * [`report`], [`paper_tables`], [`study`]: `autopilot repro` and its outputs.
+//! * [`report`], [`paper_tables`], [`claims`], [`study`]: `autopilot repro` and its outputs.
 
+pub mod claims;
 pub mod closed_loop;
 pub mod metrics;
 pub mod paper_tables;

@@ -13,9 +13,12 @@
 //!               "effort_0_T": { "integral_abs", "integral_sq", "sum_sq", "sum_abs", "l2",
 //!                               "total_variation" },  each { "p", "q", "r", "total" }
 //!               "effort_window": { same, on the fitness window } } ],
-//!   "claims": [ { "claim", "mode", "paper", "ours", "reproduced" } ] }
+//!   "claims": [ { "claim", "mode", "paper", "ours",
+//!                 "verdict" ("reproduced"|"direction_only"|"not_reproduced"),
+//!                 "reproduced" (verdict = "reproduced") } ] }
 //! ```
 
+use super::claims::Claim;
 use super::closed_loop::RunResult;
 use super::metrics::{AxisTotals, Fitness};
 use super::paper_tables::{lookup, Row4, TABLE2_FITNESS_S1, TABLE3_EFFORT_S1, TABLE4_FITNESS_S2, TABLE5_EFFORT_S2};
@@ -54,16 +57,6 @@ struct RunJson<'a> {
     effort_window: super::metrics::Effort,
 }
 
-/// A claim of the paper checked against our runs.
-#[derive(Clone, Debug, Serialize)]
-pub struct Claim {
-    pub claim: String,
-    pub mode: String,
-    pub paper: String,
-    pub ours: String,
-    pub reproduced: bool,
-}
-
 /// Settings recorded in `summary.json`.
 #[derive(Clone, Debug, Serialize)]
 pub struct Settings {
@@ -75,7 +68,13 @@ pub struct Settings {
     pub trajectory: String,
 }
 
-fn find<'a>(runs: &'a [StudyRun], scenario: u8, ic: usize, controller: &str, mode: &str) -> Option<&'a StudyRun> {
+pub(super) fn find<'a>(
+    runs: &'a [StudyRun],
+    scenario: u8,
+    ic: usize,
+    controller: &str,
+    mode: &str,
+) -> Option<&'a StudyRun> {
     runs.iter()
         .find(|r| r.scenario == scenario && r.initial_condition == ic && r.controller == controller && r.mode == mode)
 }
@@ -233,95 +232,6 @@ pub fn write_all_runs_table(s: &mut String, runs: &[StudyRun]) -> fmt::Result {
     Ok(())
 }
 
-/// Checks the paper's qualitative claims against our runs for one mode.
-pub fn check_claims(runs: &[StudyRun], mode: &str) -> Vec<Claim> {
-    let mut claims = Vec::new();
-    let get = |sc, c| find(runs, sc, 1, c, mode).filter(|r| r.result.divergence.is_none()).map(|r| &r.result);
-    let mut push = |claim: &str, paper: String, ours: Option<(String, bool)>| {
-        let (ours, ok) = ours.unwrap_or(("a run diverged".into(), false));
-        claims.push(Claim { claim: claim.into(), mode: mode.into(), paper, ours, reproduced: ok });
-    };
-    for (sc, paper_fit, paper_eff) in
-        [(1u8, (98.0373, 97.4221), (496.0806, 1105.2)), (2, (96.4619, 96.3319), (1934.4, 16413.0))]
-    {
-        let (new, ecaa) = (get(sc, "new"), get(sc, "ecaa"));
-        push(
-            &format!("scenario {sc}: the new scheme has a higher average fitness than ECAA"),
-            format!("{:.4} % vs {:.4} %", paper_fit.0, paper_fit.1),
-            new.zip(ecaa).map(|(n, e)| {
-                (
-                    format!("{:.4} % vs {:.4} %", n.fitness.average, e.fitness.average),
-                    n.fitness.average > e.fitness.average,
-                )
-            }),
-        );
-        let paper_ratio = paper_eff.0 / paper_eff.1;
-        push(
-            &format!(
-                "scenario {sc}: the new scheme needs much less torque effort than ECAA (Table {} ratio New/ECAA)",
-                if sc == 1 { 3 } else { 5 }
-            ),
-            format!("ratio {paper_ratio:.3}"),
-            new.zip(ecaa).map(|(n, e)| {
-                let r = n.effort_full.integral_sq.total / e.effort_full.integral_sq.total;
-                (format!("ratio {r:.3} (∫τ² over [0, 7] s)"), r < 0.75)
-            }),
-        );
-    }
-    let (asmc, ecaa, new) = (get(1, "asmc"), get(1, "ecaa"), get(1, "new"));
-    push(
-        "scenario 1: ASMC needs far more torque effort than ECAA (Table 3 ratio ASMC/ECAA)",
-        "ratio 68.2".into(),
-        asmc.zip(ecaa).map(|(a, e)| {
-            let r = a.effort_full.integral_sq.total / e.effort_full.integral_sq.total;
-            (format!("ratio {r:.3}"), r > 10.0)
-        }),
-    );
-    push(
-        "scenario 1: ASMC has the lowest average fitness of the three",
-        "96.6451 % < 97.4221 % < 98.0373 %".into(),
-        asmc.zip(ecaa).zip(new).map(|((a, e), n)| {
-            (
-                format!(
-                    "ASMC {:.4} %, ECAA {:.4} %, New {:.4} %",
-                    a.fitness.average, e.fitness.average, n.fitness.average
-                ),
-                a.fitness.average < e.fitness.average && a.fitness.average < n.fitness.average,
-            )
-        }),
-    );
-    let tracked = runs.iter().filter(|r| r.mode == mode && (r.controller == "ecaa" || r.controller == "new"));
-    let diverged: Vec<String> =
-        tracked.clone().filter(|r| r.result.divergence.is_some()).map(|r| r.result.label.clone()).collect();
-    push(
-        "both schemes keep the vehicle on the trajectory in both scenarios and for all three initial conditions",
-        "Figures 3-12".into(),
-        Some((
-            if diverged.is_empty() { "all runs stable".into() } else { format!("diverged: {}", diverged.join(", ")) },
-            diverged.is_empty(),
-        )),
-    );
-    claims
-}
-
-/// Appends the claims as a Markdown list.
-pub fn write_claims(s: &mut String, claims: &[Claim]) -> fmt::Result {
-    s.push_str("### Claims of the paper\n\n");
-    for c in claims {
-        writeln!(
-            s,
-            "- **{}** ({}) — {}: paper {}, ours {}.",
-            c.claim,
-            c.mode,
-            if c.reproduced { "reproduces" } else { "does NOT reproduce" },
-            c.paper,
-            c.ours
-        )?;
-    }
-    s.push('\n');
-    Ok(())
-}
-
 /// The `summary.json` document.
 pub fn summary_json(settings: &Settings, runs: &[StudyRun], claims: &[Claim]) -> serde_json::Value {
     let runs: Vec<_> = runs
@@ -387,7 +297,8 @@ mod tests {
             mode: "continuous".into(),
             paper: "p".into(),
             ours: "o".into(),
-            reproduced: true,
+            verdict: crate::experiment::claims::Verdict::DirectionOnly,
+            reproduced: false,
         };
         let doc = summary_json(&settings, &[run], &[claim]);
         // The layout in this module's documentation, key for key.
@@ -424,6 +335,7 @@ mod tests {
             assert_eq!(keys(&e["integral_sq"]), ["p", "q", "r", "total"], "{effort}");
         }
         assert!(r["diverged"].is_null());
-        assert_eq!(keys(&doc["claims"][0]), ["claim", "mode", "ours", "paper", "reproduced"]);
+        assert_eq!(keys(&doc["claims"][0]), ["claim", "mode", "ours", "paper", "reproduced", "verdict"]);
+        assert_eq!(doc["claims"][0]["verdict"], "direction_only");
     }
 }

@@ -1,9 +1,8 @@
 //! `autopilot repro`: the paper's whole simulation study, in process.
 
+use super::claims::{check_claims, write_claims};
 use super::closed_loop::simulate;
-use super::report::{
-    check_claims, summary_json, write_all_runs_table, write_claims, write_paper_tables, Settings, StudyRun,
-};
+use super::report::{summary_json, write_all_runs_table, write_paper_tables, Settings, StudyRun};
 use super::setup::{paper_run, Mode, Variant};
 use crate::control::trajectory::{Trajectory, YawProfile};
 use crate::fsutil::write_bytes_atomically;
@@ -92,8 +91,8 @@ pub fn run_study(opts: &StudyOptions) -> anyhow::Result<StudyOutput> {
     let mut files = Vec::new();
     let dt_text = format!("continuous, RK4 dt = {:e} s", opts.dt);
     let ts_text = format!("sampled, Ts = {:e} s, {} plant substeps", opts.ts, opts.substeps);
-    let mut claims = check_claims(&runs, "continuous");
-    claims.extend(check_claims(&runs, "sampled"));
+    let mut claims = check_claims(&runs, "continuous", !opts.yaw_sine);
+    claims.extend(check_claims(&runs, "sampled", !opts.yaw_sine));
     let mut report = String::from("# Reproduction of the paper's simulation study\n\n");
     report += "Plant: Table 1, inertia ×1.5 from t = 4 s, w2 of §IV (×1.5 in scenario 2), ideal wrench. \
                Trajectory: helix R = 1 m, ω = 0.5 rad/s, z0 = 1 m, climb 0.2 m/s (the paper never \
