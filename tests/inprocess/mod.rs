@@ -9,7 +9,6 @@ use autopilot::control::{CascadeOutput, Measurement, V3};
 use autopilot::flight::{Action, Event, Setpoint};
 use autopilot::params::{Param, ParamStore};
 use autopilot::pilot::Pilot;
-use hil::Actuation;
 use plant::{ActuatorInput, Plant, Scenario, Vector4};
 
 /// The lockstep period, s (RATE_LOOP_HZ = 1000).
@@ -77,12 +76,7 @@ impl Flight {
                 self.notices.push(text);
             }
         }
-        let input = match act {
-            Actuation::Off => ActuatorInput::Motors(Vector4::zeros()),
-            Actuation::Motors(c) => ActuatorInput::Motors(Vector4::from(c)),
-            Actuation::Wrench { thrust, torque } => ActuatorInput::Wrench { thrust, torque },
-        };
-        self.plant.step(&input);
+        self.plant.step(&sitl::link::plant_input(act));
         self.step += 1;
         Sample { t, measurement: m, rates: self.plant.state().rates, output: self.pilot.last_output }
     }
