@@ -79,6 +79,12 @@ impl Variant {
         Self::ALL.into_iter().find(|v| v.name() == s)
     }
 
+    /// Whether the law estimates the paper's parameters w1, w2(t), I_M (ECAA, Theorem 3.1, and
+    /// the new scheme, Theorem 3.2). The ASMC adapts only a switching gain; the PID adapts nothing.
+    pub fn estimates_parameters(self) -> bool {
+        matches!(self, Variant::Ecaa | Variant::New | Variant::NewExact)
+    }
+
     /// Applies this variant to a configuration.
     pub fn configure(self, c: &mut ControlConfig) {
         c.rate_kind = match self {

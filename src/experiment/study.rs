@@ -169,25 +169,25 @@ fn write_plots(dir: &Path, opts: &StudyOptions, runs: &[StudyRun]) -> anyhow::Re
             let mut ic1: Vec<_> = runs
                 .iter()
                 .filter(|r| r.scenario == sc && r.mode == mode && r.initial_condition == 1)
-                .map(|r| relabel(r, r.controller))
+                .map(|r| (r, relabel(r, r.controller)))
                 .collect();
-            ic1.sort_by(|a, b| a.label.cmp(&b.label));
-            let refs: Vec<_> = ic1.iter().collect();
+            ic1.sort_by(|a, b| a.1.label.cmp(&b.1.label));
+            let plotted: Vec<_> = ic1.iter().map(|(r, s)| plot_run(r, s)).collect();
             let title = format!("scenario {sc}, IC1, {mode}");
-            files.extend(super::plots::plot_scenario(dir, &format!("s{sc}-ic1-{mode}"), &title, &refs)?);
+            files.extend(super::plots::plot_scenario(dir, &format!("s{sc}-ic1-{mode}"), &title, &plotted)?);
             for &v in &opts.variants {
                 let ics: Vec<_> = runs
                     .iter()
                     .filter(|r| r.scenario == sc && r.mode == mode && r.controller == v.name())
-                    .map(|r| relabel(r, &format!("IC{}", r.initial_condition)))
+                    .map(|r| (r, relabel(r, &format!("IC{}", r.initial_condition))))
                     .collect();
-                let refs: Vec<_> = ics.iter().collect();
+                let plotted: Vec<_> = ics.iter().map(|(r, s)| plot_run(r, s)).collect();
                 let title = format!("{}, scenario {sc}, {mode}: initial conditions of eq (50)", v.name());
                 files.extend(super::plots::plot_initial_conditions(
                     dir,
                     &format!("s{sc}-{}-{mode}", v.name()),
                     &title,
-                    &refs,
+                    &plotted,
                 )?);
             }
             Ok(files)
@@ -198,6 +198,16 @@ fn write_plots(dir: &Path, opts: &StudyOptions, runs: &[StudyRun]) -> anyhow::Re
         files.extend(w?);
     }
     Ok(files)
+}
+
+/// `series` (the relabelled series of `r`) as drawn: with `r`'s divergence time, and in the
+/// estimates figures only if its law estimates the paper's parameters.
+fn plot_run<'a>(r: &StudyRun, series: &'a super::series::TimeSeries) -> super::plots::PlotRun<'a> {
+    super::plots::PlotRun {
+        series,
+        diverged_at: r.result.divergence.as_ref().map(|d| d.time),
+        estimates_parameters: Variant::from_name(r.controller).is_some_and(Variant::estimates_parameters),
+    }
 }
 
 fn relabel(r: &StudyRun, label: &str) -> super::series::TimeSeries {

@@ -37,6 +37,8 @@ impl Ctx {
             t_range: self.t_range,
             panels,
             markers: self.markers.clone(),
+            windows: Vec::new(),
+            shared_legend: false,
         })
     }
 }

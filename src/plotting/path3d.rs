@@ -1,7 +1,7 @@
 //! A 3-D path figure.
 
 use super::axes::{padded_range_of, tick_formatter};
-use super::figure::{draw_curve, Curve, Figure};
+use super::figure::{draw_curve, titled, Curve, Figure};
 use super::style::FONT;
 use anyhow::Result;
 use plotters::coord::Shift;
@@ -26,7 +26,7 @@ impl Figure for PathFigure {
         DB::ErrorType: 'static,
     {
         root.fill(&WHITE)?;
-        let body = root.titled(&self.caption, (FONT, 26))?;
+        let body = titled(root, &self.caption)?;
         let points = || self.curves.iter().flat_map(|c| c.segments.iter().flatten());
         let (x0, x1) = padded_range_of(points().map(|p| p.0));
         let (y0, y1) = padded_range_of(points().map(|p| p.1));
@@ -66,13 +66,7 @@ impl Figure for PathFigure {
         ];
         chart.draw_series(axis_names.iter().map(|(name, pos)| Text::new(name.to_string(), *pos, desc.clone())))?;
         for curve in &self.curves {
-            let curve = Curve {
-                label: curve.label.clone(),
-                color: curve.color,
-                stroke: curve.stroke,
-                segments: curve.segments.iter().map(|seg| seg.iter().map(|&(x, y, z)| (x, z, -y)).collect()).collect(),
-            };
-            draw_curve(&mut chart, &curve)?;
+            draw_curve(&mut chart, &curve.map_points(|&(x, y, z)| (x, z, -y)))?;
         }
         chart
             .configure_series_labels()

@@ -1,7 +1,7 @@
 //! A 2-D figure with equal scales on both axes (a top view of a path).
 
 use super::axes::{padded_range_of, tick_formatter};
-use super::figure::{draw_curve, Curve, Figure, SIZE};
+use super::figure::{draw_curve, titled, Curve, Figure, SIZE};
 use super::style::FONT;
 use anyhow::Result;
 use plotters::coord::Shift;
@@ -44,7 +44,7 @@ impl Figure for PlaneFigure {
         DB::ErrorType: 'static,
     {
         root.fill(&WHITE)?;
-        let body = root.titled(&self.caption, (FONT, 26))?;
+        let body = titled(root, &self.caption)?;
         let points = || self.curves.iter().flat_map(|c| c.segments.iter().flatten());
         let x = padded_range_of(points().map(|p| p.0));
         let y = padded_range_of(points().map(|p| p.1));

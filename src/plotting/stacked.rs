@@ -1,16 +1,23 @@
-//! Subplots stacked vertically over a shared time axis, with event markers.
+//! Subplots stacked vertically over a shared time axis, with event markers; optionally each
+//! panel again over further time windows (columns), and one legend for the whole figure.
 
 use super::axes::{min_max, padded_range, tick_formatter};
-use super::figure::{draw_curve, Curve, Figure};
+use super::figure::{draw_curve, titled, Curve, Figure, LegendSample, Look, LEGEND_SAMPLE};
 use super::style::{PatternPath, Stroke, FONT};
 use anyhow::Result;
 use plotters::coord::Shift;
 use plotters::prelude::{
     ChartBuilder, Color, DrawingArea, DrawingBackend, IntoTextStyle, RGBColor, SeriesLabelPosition, Text, WHITE,
 };
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-/// Caption font size, px.
-const CAPTION_FONT: u32 = 26;
+/// Legend font size and row height of a shared legend, px.
+const LEGEND_FONT: u32 = 14;
+const LEGEND_ROW: u32 = 21;
+/// Space between the entries of a shared legend, px.
+const LEGEND_GAP: u32 = 26;
+/// Panel title font size (when the figure has time windows), px.
+const PANEL_TITLE_FONT: u32 = 15;
 /// Left margin and y-label area of every panel (the event strip uses the same, so that its
 /// time axis lines up with the panels'), px.
 const MARGIN_LEFT: u32 = 10;
@@ -42,6 +49,15 @@ pub struct Marker {
     pub color: RGBColor,
 }
 
+/// A further column of a [`StackedFigure`]: every panel again over `t_range`, its y range from
+/// the data in that window only (so that a large transient does not hide the rest).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Window {
+    pub t_range: (f64, f64),
+    /// Title of each panel of the column, e.g. "zoom: t ≥ 0.5 s".
+    pub title: String,
+}
+
 /// Subplots stacked vertically, sharing the time axis; markers labelled in a strip on top.
 #[derive(Clone, Debug, PartialEq)]
 pub struct StackedFigure {
@@ -49,6 +65,100 @@ pub struct StackedFigure {
     pub t_range: (f64, f64),
     pub panels: Vec<Panel>,
     pub markers: Vec<Marker>,
+    /// Further columns over time windows (none: one column over `t_range`). With windows, each
+    /// panel of the first column is titled "full run".
+    pub windows: Vec<Window>,
+    /// One legend above the panels for every curve label of the figure, instead of one legend
+    /// per panel.
+    pub shared_legend: bool,
+}
+
+impl StackedFigure {
+    /// Panels over `t_range`, no markers, no windows, one legend per panel.
+    pub fn new(caption: impl Into<String>, t_range: (f64, f64), panels: Vec<Panel>) -> Self {
+        Self {
+            caption: caption.into(),
+            t_range,
+            panels,
+            markers: Vec::new(),
+            windows: Vec::new(),
+            shared_legend: false,
+        }
+    }
+}
+
+/// The points of `curve` with t in `[t0, t1]` (broken where they leave it); the end mark only if
+/// the curve's last point lies in the window.
+fn clip(curve: &Curve<(f64, f64)>, (t0, t1): (f64, f64)) -> Curve<(f64, f64)> {
+    let inside = |p: &(f64, f64)| p.0 >= t0 && p.0 <= t1;
+    let mut segments = Vec::new();
+    for seg in &curve.segments {
+        segments.extend(super::axes::segments(seg.iter().map(|p| inside(p).then_some(*p))));
+    }
+    let ends_inside = curve.segments.iter().flatten().last().is_some_and(inside);
+    Curve { segments, end_mark: curve.end_mark.filter(|_| ends_inside), ..curve.map_points(|p| *p) }
+}
+
+/// The curve labels and looks of the figure, each label once, in order of appearance.
+fn legend_entries(panels: &[Panel]) -> Vec<(String, Look)> {
+    let mut out: Vec<(String, Look)> = Vec::new();
+    for c in panels.iter().flat_map(|p| &p.curves) {
+        if !out.iter().any(|(l, _)| *l == c.label) {
+            out.push((c.label.clone(), c.look()));
+        }
+    }
+    out
+}
+
+/// Rows of a shared legend: the entries' (row, x offset) on an area `width` px wide, given
+/// each entry's width.
+fn legend_layout(widths: &[u32], width: u32) -> Vec<(u32, u32)> {
+    let (mut row, mut x) = (0, 0);
+    widths
+        .iter()
+        .map(|&w| {
+            if x > 0 && x + w > width {
+                row += 1;
+                x = 0;
+            }
+            let at = (row, x);
+            x += w + LEGEND_GAP;
+            at
+        })
+        .collect()
+}
+
+/// Draws one legend for every curve label of `panels` at the top of `area`; returns the area below.
+fn draw_shared_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    panels: &[Panel],
+) -> Result<DrawingArea<DB, Shift>>
+where
+    DB::ErrorType: 'static,
+{
+    let entries = legend_entries(panels);
+    if entries.is_empty() {
+        return Ok(area.clone());
+    }
+    let style = (FONT, LEGEND_FONT).into_text_style(area).pos(Pos::new(HPos::Left, VPos::Center));
+    let side = MARGIN_LEFT + 12;
+    let width = area.dim_in_pixel().0.saturating_sub(2 * side);
+    let mut widths = Vec::new();
+    for (label, _) in &entries {
+        widths.push(LEGEND_SAMPLE as u32 + 8 + area.estimate_text_size(label, &style)?.0);
+    }
+    let layout = legend_layout(&widths, width);
+    let rows = layout.iter().map(|(r, _)| r + 1).max().unwrap_or(1);
+    // Centre each row.
+    for ((label, look), &(row, x)) in entries.iter().zip(&layout) {
+        let row_width: u32 =
+            layout.iter().zip(&widths).filter(|((r, _), _)| *r == row).map(|((_, x), w)| x + w).max().unwrap_or(0);
+        let left = (side + width.saturating_sub(row_width) / 2 + x) as i32;
+        let y = (4 + row * LEGEND_ROW + LEGEND_ROW / 2) as i32;
+        area.draw(&LegendSample::new((left, y), *look))?;
+        area.draw_text(label, &style, (left + LEGEND_SAMPLE + 8, y))?;
+    }
+    Ok(area.split_vertically(rows * LEGEND_ROW + 10).1)
 }
 
 /// Greedy rows for labels starting at `starts` (sorted by time) of `widths` (time units):
@@ -137,49 +247,104 @@ impl Figure for StackedFigure {
         DB::ErrorType: 'static,
     {
         root.fill(&WHITE)?;
-        let mut body = root.titled(&self.caption, (FONT, CAPTION_FONT))?;
+        let mut body = titled(root, &self.caption)?;
+        if self.shared_legend {
+            body = draw_shared_legend(&body, &self.panels)?;
+        }
+        let columns = 1 + self.windows.len();
         let markers = self.visible_markers();
         if !markers.is_empty() {
-            // The rows the labels need, on the time axis width the panels will have.
-            let width = f64::from(body.dim_in_pixel().0.saturating_sub(MARGIN_LEFT + Y_LABEL_AREA + MARGIN_RIGHT));
+            // The rows the labels need, on the time axis width the first column's panels will have.
+            let column = body.dim_in_pixel().0 / columns as u32;
+            let width = f64::from(column.saturating_sub(MARGIN_LEFT + Y_LABEL_AREA + MARGIN_RIGHT));
             let rows = self.layout_labels(&markers, width).1.into_iter().max().unwrap_or(0) + 1;
             let (strip, rest) = body.split_vertically(rows as u32 * EVENT_ROW + 6);
+            let strip = strip.split_evenly((1, columns)).swap_remove(0);
             self.draw_event_strip(&strip, &markers, rows)?;
             body = rest;
         }
-        let (t0, t1) = self.t_range;
-        let t_fmt = tick_formatter(t0, t1);
-        for (panel, area) in self.panels.iter().zip(body.split_evenly((self.panels.len().max(1), 1))) {
-            let (lo, hi) = min_max(panel.curves.iter().flat_map(|c| c.segments.iter().flatten().map(|p| p.1)));
-            let (y0, y1) = padded_range(lo, hi);
-            let y_fmt = tick_formatter(y0, y1);
-            let mut chart = ChartBuilder::on(&area)
-                .margin_top(6)
-                .margin_bottom(4)
-                .margin_left(MARGIN_LEFT)
-                .margin_right(MARGIN_RIGHT)
-                .x_label_area_size(42)
-                .y_label_area_size(Y_LABEL_AREA)
-                .build_cartesian_2d(t0..t1, y0..y1)?;
-            chart
-                .configure_mesh()
-                .x_desc("t (s)")
-                .y_desc(panel.y_desc.as_str())
-                .x_label_formatter(&t_fmt)
-                .y_label_formatter(&y_fmt)
-                .x_labels(12)
-                .y_labels(6)
-                .label_style((FONT, 14))
-                .axis_desc_style((FONT, 16))
-                .light_line_style(RGBColor(238, 238, 238))
-                .bold_line_style(RGBColor(205, 205, 205))
-                .draw()?;
-            chart.draw_series(markers.iter().map(|m| {
-                PatternPath::new(vec![(m.t, y0), (m.t, y1)], Stroke::Marker, m.color.mix(0.8).stroke_width(1))
-            }))?;
-            for curve in &panel.curves {
-                draw_curve(&mut chart, curve)?;
+        let mut ranges = vec![(self.t_range, None)];
+        ranges.extend(self.windows.iter().map(|w| (w.t_range, Some(w.title.as_str()))));
+        let areas = body.split_evenly((self.panels.len().max(1), columns));
+        for (i, panel) in self.panels.iter().enumerate() {
+            for (j, &(t_range, title)) in ranges.iter().enumerate() {
+                let title = match title {
+                    Some(t) => Some(t),
+                    None if columns > 1 => Some("full run"),
+                    None => None,
+                };
+                if let Some(area) = areas.get(i * columns + j) {
+                    self.draw_panel(area, panel, t_range, title, &markers)?;
+                }
             }
+        }
+        root.present()?;
+        Ok(())
+    }
+}
+
+impl StackedFigure {
+    /// One panel over `t_range` (curves clipped to it, y range from what is left).
+    fn draw_panel<DB: DrawingBackend>(
+        &self,
+        area: &DrawingArea<DB, Shift>,
+        panel: &Panel,
+        (t0, t1): (f64, f64),
+        title: Option<&str>,
+        markers: &[&Marker],
+    ) -> Result<()>
+    where
+        DB::ErrorType: 'static,
+    {
+        let clipped;
+        let panel = if (t0, t1) == self.t_range {
+            panel
+        } else {
+            clipped = Panel {
+                y_desc: panel.y_desc.clone(),
+                curves: panel.curves.iter().map(|c| clip(c, (t0, t1))).collect(),
+            };
+            &clipped
+        };
+        let t_fmt = tick_formatter(t0, t1);
+        let (lo, hi) = min_max(panel.curves.iter().flat_map(|c| c.segments.iter().flatten().map(|p| p.1)));
+        let (y0, y1) = padded_range(lo, hi);
+        let y_fmt = tick_formatter(y0, y1);
+        let mut builder = ChartBuilder::on(area);
+        builder
+            .margin_top(6)
+            .margin_bottom(4)
+            .margin_left(MARGIN_LEFT)
+            .margin_right(MARGIN_RIGHT)
+            .x_label_area_size(42)
+            .y_label_area_size(Y_LABEL_AREA);
+        if let Some(title) = title {
+            builder.caption(title, (FONT, PANEL_TITLE_FONT));
+        }
+        let mut chart = builder.build_cartesian_2d(t0..t1, y0..y1)?;
+        let x_labels = if self.windows.is_empty() { 12 } else { 7 };
+        chart
+            .configure_mesh()
+            .x_desc("t (s)")
+            .y_desc(panel.y_desc.as_str())
+            .x_label_formatter(&t_fmt)
+            .y_label_formatter(&y_fmt)
+            .x_labels(x_labels)
+            .y_labels(6)
+            .label_style((FONT, 14))
+            .axis_desc_style((FONT, 16))
+            .light_line_style(RGBColor(238, 238, 238))
+            .bold_line_style(RGBColor(205, 205, 205))
+            .draw()?;
+        chart.draw_series(
+            markers.iter().filter(|m| m.t >= t0 && m.t <= t1).map(|m| {
+                PatternPath::new(vec![(m.t, y0), (m.t, y1)], Stroke::Marker, m.color.mix(0.8).stroke_width(1))
+            }),
+        )?;
+        for curve in &panel.curves {
+            draw_curve(&mut chart, curve)?;
+        }
+        if !self.shared_legend {
             let position = legend_position(panel, (t0, t1), (y0, y1), chart.plotting_area().dim_in_pixel());
             chart
                 .configure_series_labels()
@@ -191,7 +356,6 @@ impl Figure for StackedFigure {
                 .legend_area_size(36)
                 .draw()?;
         }
-        root.present()?;
         Ok(())
     }
 }
