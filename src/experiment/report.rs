@@ -322,31 +322,31 @@ pub fn write_claims(s: &mut String, claims: &[Claim]) -> fmt::Result {
     Ok(())
 }
 
+/// One run's record: an element of `summary.json`'s `runs` (layout above).
+pub fn run_record(r: &StudyRun) -> serde_json::Value {
+    let x = &r.result;
+    serde_json::to_value(RunJson {
+        label: &x.label,
+        scenario: r.scenario,
+        initial_condition: r.initial_condition,
+        controller: r.controller,
+        mode: r.mode,
+        period: r.period,
+        steps: x.steps,
+        wall_time_s: x.wall_time,
+        steps_per_second: x.steps as f64 / x.wall_time.max(1e-12),
+        diverged: x.divergence.as_ref(),
+        fitness: x.fitness,
+        fitness_desired_mean: x.fitness_desired_mean,
+        effort_0_t: x.effort_full,
+        effort_window: x.effort_window,
+    })
+    .expect("run serializes")
+}
+
 /// The `summary.json` document.
 pub fn summary_json(settings: &Settings, runs: &[StudyRun], claims: &[Claim]) -> serde_json::Value {
-    let runs: Vec<_> = runs
-        .iter()
-        .map(|r| {
-            let x = &r.result;
-            serde_json::to_value(RunJson {
-                label: &x.label,
-                scenario: r.scenario,
-                initial_condition: r.initial_condition,
-                controller: r.controller,
-                mode: r.mode,
-                period: r.period,
-                steps: x.steps,
-                wall_time_s: x.wall_time,
-                steps_per_second: x.steps as f64 / x.wall_time.max(1e-12),
-                diverged: x.divergence.as_ref(),
-                fitness: x.fitness,
-                fitness_desired_mean: x.fitness_desired_mean,
-                effort_0_t: x.effort_full,
-                effort_window: x.effort_window,
-            })
-            .expect("run serializes")
-        })
-        .collect();
+    let runs: Vec<_> = runs.iter().map(run_record).collect();
     serde_json::json!({ "schema": 1, "settings": settings, "runs": runs, "claims": claims })
 }
 
