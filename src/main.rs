@@ -161,6 +161,44 @@ struct ReproArgs {
     no_csv: bool,
 }
 
+/// `autopilot sweep`'s options.
+#[derive(clap::Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+struct SweepArgs {
+    #[command(subcommand)]
+    merge: Option<SweepCommand>,
+    /// The sweep spec (TOML; README "Sweeps" lists every field).
+    #[arg(required = true, value_name = "SPEC.toml")]
+    spec: Option<PathBuf>,
+    /// Output directory (runs.jsonl, timings.jsonl, manifest.json; aggregate.md and figures/
+    /// unless --shard).
+    #[arg(long, default_value = "sweep")]
+    out: PathBuf,
+    /// Run only slice K of N (0-based): the runs whose index i has i mod N = K.
+    #[arg(long, value_name = "K/N")]
+    shard: Option<autopilot::experiment::sweep::shard::Shard>,
+    /// Worker threads [default: RAYON_NUM_THREADS or one per CPU].
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
+    jobs: Option<u16>,
+    /// No progress bar (it is hidden anyway when stderr is not a terminal).
+    #[arg(long)]
+    quiet: bool,
+}
+
+#[derive(Subcommand)]
+enum SweepCommand {
+    /// Join the output directories of shards into one sweep (checks the spec hash and that
+    /// every run is there exactly once) and write its aggregate and figures.
+    Merge {
+        /// The shards' output directories.
+        #[arg(required = true, value_name = "DIR")]
+        dirs: Vec<PathBuf>,
+        /// Where the merged sweep goes.
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
 /// `autopilot replay`'s options.
 #[derive(clap::Args)]
 struct ReplayArgs {
@@ -203,6 +241,9 @@ enum Command {
     },
     /// Reproduce the paper's simulation study in process (Tables 2-5, Figures 3-12).
     Repro(ReproArgs),
+    /// The study's closed loop over a sampled set of conditions (`sweep SPEC.toml`), and
+    /// `sweep merge` of its shards.
+    Sweep(SweepArgs),
     /// Fly a logged `autopilot sim` flight again from its ULog, and check that it is the same.
     Replay(ReplayArgs),
     /// Figures (PNG and SVG) of one flight from a ULog file (.ulg) or a `--log` CSV.
@@ -599,6 +640,31 @@ fn repro(a: ReproArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+fn sweep(a: SweepArgs) -> anyhow::Result<()> {
+    use autopilot::experiment::sweep::{merge::merge, run_sweep, SweepOptions};
+    let started = std::time::Instant::now();
+    let (out, done) = match (a.merge, a.spec) {
+        (Some(SweepCommand::Merge { dirs, out }), _) => {
+            let done = merge(&dirs, &out)?;
+            (out, done)
+        }
+        (None, Some(spec)) => {
+            let opts = SweepOptions { spec, out: a.out, shard: a.shard, quiet: a.quiet, jobs: a.jobs.map(usize::from) };
+            (opts.out.clone(), run_sweep(&opts)?)
+        }
+        (None, None) => bail!("sweep: give SPEC.toml, or `sweep merge DIR... --out DIR`"),
+    };
+    println!(
+        "{} runs ({} diverged); wrote {} files under {} in {:.1} s",
+        done.runs,
+        done.diverged,
+        done.files.len(),
+        out.display(),
+        started.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
 fn plot(a: PlotArgs) -> anyhow::Result<()> {
     let out = a.out.unwrap_or_else(|| autopilot::logplot::default_out_dir(&a.file));
     let report = autopilot::logplot::plot_file(&a.file, &out)?;
@@ -629,6 +695,7 @@ fn main() -> anyhow::Result<()> {
         }
         Command::Sim { vehicle, sim: args } => sim(vehicle, args),
         Command::Repro(args) => repro(args),
+        Command::Sweep(args) => sweep(args),
         Command::Replay(args) => replay(args),
         Command::Plot(args) => plot(args),
     }

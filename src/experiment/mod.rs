@@ -5,7 +5,8 @@
 //!   [`crate::control`]),
 //! * [`metrics`]: fitness (47) and torque effort,
 //! * [`series`], [`plots`]: recorded signals as CSV, PNG and SVG,
-//! * [`report`], [`paper_tables`], [`study`]: `autopilot repro` and its outputs.
+//! * [`report`], [`paper_tables`], [`study`]: `autopilot repro` and its outputs,
+//! * [`sweep`]: `autopilot sweep`, the closed loop over a distribution of conditions.
 
 pub mod closed_loop;
 pub mod metrics;
@@ -15,6 +16,7 @@ pub mod report;
 pub mod series;
 pub mod setup;
 pub mod study;
+pub mod sweep;
 
 pub use closed_loop::{simulate, RunResult};
 pub use setup::{paper_run, Mode, RunSpec, Start, Variant};

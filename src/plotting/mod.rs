@@ -24,9 +24,9 @@ mod plane;
 mod stacked;
 mod style;
 
-pub use axes::{full_range, segments, usable};
+pub use axes::{full_range, padded_range_of, segments, tick_formatter, usable};
 pub use figure::{write_figure, Curve, Figure, SIZE};
 pub use path3d::PathFigure;
 pub use plane::PlaneFigure;
 pub use stacked::{Marker, Panel, StackedFigure};
-pub use style::{color, Stroke, PALETTE, REFERENCE};
+pub use style::{color, Stroke, FONT, PALETTE, REFERENCE};
