@@ -28,9 +28,9 @@ mod plane;
 mod stacked;
 mod style;
 
-pub use axes::{full_range, segments, usable};
+pub use axes::{full_range, padded_range_of, segments, tick_formatter, usable};
 pub use figure::{write_figure, Curve, Figure, Look, LINE_WIDTH, SIZE};
 pub use path3d::PathFigure;
 pub use plane::PlaneFigure;
 pub use stacked::{Marker, Panel, StackedFigure, Window};
-pub use style::{color, Mark, Stroke, PALETTE, REFERENCE};
+pub use style::{color, Mark, Stroke, FONT, PALETTE, REFERENCE};
