@@ -65,6 +65,9 @@ pub fn rate_command(
 /// `v` (z = 0) scaled down to norm `limit` if longer.
 #[inline]
 fn limited(v: V3, limit: f64) -> V3 {
+    if limit == f64::INFINITY {
+        return v; // no norm exceeds it: spare the square root
+    }
     let norm = v.norm();
     if norm > limit {
         v * (limit / norm)

@@ -5,7 +5,7 @@ use super::config::ControlConfig;
 use super::frames::Attitude;
 use super::position::virtual_control;
 use super::rate::{RateController, RateInput, RateLaw, RateState, Saturation};
-use super::thrust::{thrust_and_attitude, DragVelocity, ThrustLimits};
+use super::thrust::{thrust_and_attitude, DragVelocity, Heading, ThrustLimits};
 use super::trajectory::Reference;
 use super::V3;
 
@@ -76,7 +76,7 @@ impl Cascade {
     }
 
     #[inline]
-    fn outer(&self, reference: &Reference, m: &Measurement, att: &Attitude) -> Outer {
+    fn outer(&self, reference: &Reference, heading: &Heading, m: &Measurement, att: &Attitude) -> Outer {
         let c = &self.config;
         let u = virtual_control(&c.position, reference, &m.position, &m.velocity);
         let drag_v = match c.drag_velocity {
@@ -84,7 +84,7 @@ impl Cascade {
             DragVelocity::Desired => reference.velocity,
         };
         let limits = ThrustLimits { min_thrust: c.min_thrust, max_tilt: c.max_tilt };
-        let ta = thrust_and_attitude(&c.model, c.thrust, &u, &drag_v, reference.yaw, att, &limits);
+        let ta = thrust_and_attitude(&c.model, c.thrust, &u, &drag_v, heading, att, &limits);
         Outer {
             virtual_control: u,
             thrust: ta.thrust,
@@ -109,7 +109,7 @@ impl Cascade {
     /// The state at t = 0: filter at η2d(0), rate law initialized from ν2(0) and ν2d(0).
     pub fn initial_state(&self, reference: &Reference, m: &Measurement) -> CascadeState {
         let att = Attitude::new(&m.euler);
-        let o = self.outer(reference, m, &att);
+        let o = self.outer(reference, &Heading::new(reference.yaw), m, &att);
         let xi = V3::new(o.attitude_command.x, o.attitude_command.y, 0.0);
         let cmd = self.rate_command(&o, m, &att, &xi);
         let input = RateInput { rates: m.rates, command: cmd.rates };
@@ -119,30 +119,50 @@ impl Cascade {
     /// Continuous time: the outputs and dx/dt of the controller state.
     #[inline]
     pub fn evaluate(&self, reference: &Reference, m: &Measurement, s: &CascadeState) -> (CascadeOutput, CascadeState) {
-        self.evaluate_with_attitude(reference, m, &Attitude::new(&m.euler), s)
+        self.evaluate_with_trig(reference, &Heading::new(reference.yaw), m, &Attitude::new(&m.euler), s)
     }
 
-    /// [`Self::evaluate`] with the trigonometry of `m.euler` supplied by the caller.
+    /// [`Self::evaluate`] with the trigonometry of ψd (`heading`, of `reference.yaw`) and of
+    /// `m.euler` (`att`) supplied by the caller.
     #[inline]
-    pub fn evaluate_with_attitude(
+    pub fn evaluate_with_trig(
         &self,
         reference: &Reference,
+        heading: &Heading,
         m: &Measurement,
         att: &Attitude,
         s: &CascadeState,
     ) -> (CascadeOutput, CascadeState) {
-        let o = self.outer(reference, m, att);
+        let mut d = CascadeState::default();
+        let out = self.evaluate_into(reference, heading, m, att, s, &mut d);
+        (out, d)
+    }
+
+    /// [`Self::evaluate_with_trig`] writing dx/dt of the controller state into `d` (no copy of
+    /// the state out of the call: the in-process harness evaluates it in every RK4 stage).
+    #[inline]
+    pub fn evaluate_into(
+        &self,
+        reference: &Reference,
+        heading: &Heading,
+        m: &Measurement,
+        att: &Attitude,
+        s: &CascadeState,
+        d: &mut CascadeState,
+    ) -> CascadeOutput {
+        let o = self.outer(reference, heading, m, att);
         let cmd = self.rate_command(&o, m, att, &s.attitude_filter);
         let input = RateInput { rates: m.rates, command: cmd.rates };
-        let (torque, d_rate) = self.rate.evaluate(&s.rate, &input);
-        let out = CascadeOutput {
+        let torque;
+        (torque, d.rate) = self.rate.evaluate(&s.rate, &input);
+        d.attitude_filter = cmd.filter_rate;
+        CascadeOutput {
             virtual_control: o.virtual_control,
             thrust: o.thrust,
             attitude_command: o.attitude_command,
             rate_command: cmd.rates,
             torque,
-        };
-        (out, CascadeState { rate: d_rate, attitude_filter: cmd.filter_rate })
+        }
     }
 
     /// Sampled data: the outputs for this sample, holding for `ts`; advances the state.
@@ -153,7 +173,7 @@ impl Cascade {
 
     /// The position loop alone: U, u and η2d for this reference and measurement.
     pub fn outer_sample(&self, reference: &Reference, m: &Measurement) -> Outer {
-        self.outer(reference, m, &Attitude::new(&m.euler))
+        self.outer(reference, &Heading::new(reference.yaw), m, &Attitude::new(&m.euler))
     }
 
     /// The attitude and rate loops for a (possibly held) outer-loop result.

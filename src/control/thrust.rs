@@ -66,9 +66,37 @@ pub struct ThrustAttitude {
     pub pitch: f64,
 }
 
+/// The desired heading ψd with its sine and cosine, which eqs (19)-(20) project A on. A caller
+/// that evaluates the loop often at one ψd (constant in the paper's study) computes them once.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Heading {
+    /// ψd, rad.
+    pub yaw: f64,
+    pub sin: f64,
+    pub cos: f64,
+}
+
+impl Heading {
+    #[inline]
+    pub fn new(yaw: f64) -> Self {
+        let (sin, cos) = yaw.sin_cos();
+        Self { yaw, sin, cos }
+    }
+
+    /// The heading of `yaw`: `self` when `yaw` is `self.yaw` bit for bit, else computed.
+    #[inline]
+    pub fn reuse_or_new(&self, yaw: f64) -> Self {
+        if yaw.to_bits() == self.yaw.to_bits() {
+            *self
+        } else {
+            Self::new(yaw)
+        }
+    }
+}
+
 /// Computes u, φd and θd.
 ///
-/// `drag_velocity` is the velocity used in A (actual or desired), `yaw_d` is ψd, `attitude`
+/// `drag_velocity` is the velocity used in A (actual or desired), `heading` is ψd, `attitude`
 /// the measured attitude (for eq 18). `min_thrust` clamps u from below (`None`: unclamped).
 #[inline]
 pub fn thrust_and_attitude(
@@ -76,7 +104,7 @@ pub fn thrust_and_attitude(
     mode: ThrustMode,
     u_virtual: &V3,
     drag_velocity: &V3,
-    yaw_d: f64,
+    heading: &Heading,
     attitude: &Attitude,
     limits: &ThrustLimits,
 ) -> ThrustAttitude {
@@ -93,7 +121,7 @@ pub fn thrust_and_attitude(
         a.z = a.z.max(0.1 * model.gravity);
     }
     let norm = a.norm();
-    let (s, c) = yaw_d.sin_cos();
+    let (s, c) = (heading.sin, heading.cos);
     let pitch = (a.x * c + a.y * s).atan2(a.z); // (20)
     let roll = if norm > 0.0 { ((a.x * s - a.y * c) / norm).clamp(-1.0, 1.0).asin() } else { 0.0 }; // (19)
     let mut thrust = match mode {
@@ -121,7 +149,7 @@ mod tests {
                 ThrustMode::Norm,
                 &u,
                 &v,
-                yaw,
+                &Heading::new(yaw),
                 &Attitude::new(&V3::zeros()),
                 &ThrustLimits::default(),
             );
@@ -131,7 +159,15 @@ mod tests {
             assert!((b3 * ta.thrust / model.mass - a).norm() < 1e-12);
             // With the attitude tracked, the projection (18) equals the norm (15).
             let att = Attitude::new(&V3::new(ta.roll, ta.pitch, yaw));
-            let proj = thrust_and_attitude(&model, ThrustMode::Projection, &u, &v, yaw, &att, &ThrustLimits::default());
+            let proj = thrust_and_attitude(
+                &model,
+                ThrustMode::Projection,
+                &u,
+                &v,
+                &Heading::new(yaw),
+                &att,
+                &ThrustLimits::default(),
+            );
             assert!((proj.thrust - ta.thrust).abs() < 1e-12);
         }
     }
@@ -144,7 +180,7 @@ mod tests {
             ThrustMode::Projection,
             &V3::zeros(),
             &V3::zeros(),
-            0.0,
+            &Heading::new(0.0),
             &Attitude::new(&V3::zeros()),
             &ThrustLimits::default(),
         );
@@ -156,8 +192,15 @@ mod tests {
         let model = VehicleModel::default();
         let limits = ThrustLimits { min_thrust: None, max_tilt: Some(35f64.to_radians()) };
         let u = V3::new(20.0, 0.0, 0.0); // would tilt 64 degrees
-        let ta =
-            thrust_and_attitude(&model, ThrustMode::Norm, &u, &V3::zeros(), 0.0, &Attitude::new(&V3::zeros()), &limits);
+        let ta = thrust_and_attitude(
+            &model,
+            ThrustMode::Norm,
+            &u,
+            &V3::zeros(),
+            &Heading::new(0.0),
+            &Attitude::new(&V3::zeros()),
+            &limits,
+        );
         assert!((ta.pitch - 35f64.to_radians()).abs() < 1e-12, "{}", ta.pitch.to_degrees());
         assert!((ta.thrust * ta.pitch.cos() - model.mass * model.gravity).abs() < 1e-9, "vertical thrust kept");
     }

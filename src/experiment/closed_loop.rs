@@ -5,14 +5,13 @@ use super::series::{Sample, TimeSeries};
 use super::setup::{Mode, RunSpec, Start};
 use crate::control::frames::Attitude;
 use crate::control::mixer::Mixer;
-use crate::control::thrust::thrust_and_attitude;
+use crate::control::thrust::{thrust_and_attitude, Heading};
 use crate::control::{Cascade, CascadeOutput, CascadeState, Measurement, Reference, V3};
-use plant::integrator::{rk4_step_from, OdeState};
+use plant::integrator::{rk4_step_from_into, OdeState};
 use plant::kinematics::EulerTrig;
 use plant::rotors::ActuatorModel;
 use plant::{ActuatorInput, Plant, PlantState};
 use serde::Serialize;
-use std::cell::Cell;
 use std::time::Instant;
 
 /// A run stopped because the state left any sensible range.
@@ -45,7 +44,7 @@ pub struct RunResult {
 }
 
 /// Plant + controller + effort accumulators, integrated together in continuous mode.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Default)]
 struct Joint {
     plant: PlantState,
     control: CascadeState,
@@ -100,7 +99,7 @@ pub fn initial_state(spec: &RunSpec) -> PlantState {
                 spec.control.thrust,
                 &r0.acceleration,
                 &r0.velocity,
-                r0.yaw,
+                &Heading::new(r0.yaw),
                 &Attitude::new(&V3::zeros()),
                 &Default::default(),
             );
@@ -193,13 +192,22 @@ fn check(x: &PlantState, c: &CascadeState) -> Option<String> {
     None
 }
 
+/// What an RK4 stage needs that depends only on its time t.
+#[derive(Clone, Copy, Debug)]
+struct StageInputs {
+    t: f64,
+    reference: Reference,
+    /// The trigonometry of ψd (`reference.yaw`).
+    heading: Heading,
+    /// The disturbance w2(t) of eq (4).
+    w2: V3,
+}
+
 /// The fixed parts of one run: what it flies and how the wrench reaches the plant.
 struct ClosedLoop<'a> {
     spec: &'a RunSpec,
     cascade: &'a Cascade,
     act: Actuation,
-    /// The reference at the last stage time: RK4's two midpoint stages share t + dt/2.
-    last_reference: Cell<(f64, Reference)>,
 }
 
 /// What changes from one controller period to the next.
@@ -209,6 +217,13 @@ struct LoopState {
     /// ∫τ² dt and ∫|τ| dt so far.
     energy: V3,
     impulse: V3,
+    /// The inputs at the last stage time: RK4's two midpoint stages share t + dt/2 (and a step's
+    /// last stage often the next step's first), so each is evaluated once for both; the heading
+    /// is kept while ψd does not change.
+    stage: StageInputs,
+    /// Continuous mode: the joint derivative at t_k, RK4's first stage, evaluated with the
+    /// output there.
+    k1: Joint,
 }
 
 impl<'a> ClosedLoop<'a> {
@@ -222,7 +237,7 @@ impl<'a> ClosedLoop<'a> {
                 thrust_model_factor: spec.scenario.actuator.rotors.thrust_model_factor,
             },
         };
-        Self { spec, cascade, act, last_reference: Cell::new((f64::NAN, spec.trajectory.at(0.0))) }
+        Self { spec, cascade, act }
     }
 
     /// Plant and controller at t = 0.
@@ -242,29 +257,33 @@ impl<'a> ClosedLoop<'a> {
                 x_start.rotor_thrust = spec.scenario.actuator.rotors.thrust_setpoint(&c);
             }
         }
+        let reference = spec.trajectory.at(0.0);
         LoopState {
             plant: Plant::new(&spec.scenario, x_start, plant_dt),
             ctrl,
             energy: V3::zeros(),
             impulse: V3::zeros(),
+            stage: StageInputs { t: f64::NAN, reference, heading: Heading::new(reference.yaw), w2: V3::zeros() },
+            k1: Joint::default(),
         }
     }
 
-    /// The reference at stage time `t`, reusing the previous one when `t` repeats.
+    /// `stage` brought to stage time `t` (kept when `t` repeats).
     #[inline]
-    fn reference_at(&self, t: f64) -> Reference {
-        let (tc, r) = self.last_reference.get();
-        if tc == t {
-            return r;
+    fn update_stage(&self, stage: &mut StageInputs, p: &Plant, t: f64) {
+        if stage.t == t {
+            return;
         }
-        let r = self.spec.trajectory.at(t);
-        self.last_reference.set((t, r));
-        r
+        stage.t = t;
+        stage.reference = self.spec.trajectory.at(t);
+        stage.heading = stage.heading.reuse_or_new(stage.reference.yaw);
+        stage.w2 = p.disturbance(t);
     }
 
-    /// d/dt of the joint state, sharing the attitude trigonometry between plant and controller.
+    /// d/dt of the joint state at stage time `t` into `d`, sharing the attitude trigonometry
+    /// between plant and controller; returns the controller output there.
     #[inline]
-    fn joint_rhs(&self, p: &Plant, t: f64, j: &Joint) -> (CascadeOutput, Joint) {
+    fn joint_rhs(&self, p: &Plant, stage: &mut StageInputs, t: f64, j: &Joint, d: &mut Joint) -> CascadeOutput {
         let trig = EulerTrig::new(&j.plant.euler);
         let att = Attitude {
             s_phi: trig.s_phi,
@@ -274,26 +293,24 @@ impl<'a> ClosedLoop<'a> {
             s_psi: trig.s_psi,
             c_psi: trig.c_psi,
         };
-        let (o, dc) = self.cascade.evaluate_with_attitude(&self.reference_at(t), &measure(&j.plant), &att, &j.control);
-        let d = Joint {
-            plant: p.rhs_with_trig(t, &j.plant, &trig, &self.act.input(&o)),
-            control: dc,
-            energy: o.torque.component_mul(&o.torque),
-            impulse: o.torque.abs(),
-        };
-        (o, d)
+        self.update_stage(stage, p, t);
+        let m = measure(&j.plant);
+        let o = self.cascade.evaluate_into(&stage.reference, &stage.heading, &m, &att, &j.control, &mut d.control);
+        d.plant = p.rhs_with_trig(&j.plant, &trig, &stage.w2, &self.act.input(&o));
+        d.energy = o.torque.component_mul(&o.torque);
+        d.impulse = o.torque.abs();
+        o
     }
 
-    /// The controller output at t_k. Continuous mode also returns the joint derivative there (the
-    /// first RK4 stage of the coming step); sampled mode advances the controller state unless
-    /// this is the last sample (`more` false).
+    /// The controller output at t_k. Continuous mode also evaluates the joint derivative there
+    /// into `s.k1` (the first RK4 stage of the coming step); sampled mode advances the controller
+    /// state unless this is the last sample (`more` false).
     #[inline]
-    fn output(&self, s: &mut LoopState, t: f64, more: bool) -> (CascadeOutput, Option<Joint>) {
+    fn output(&self, s: &mut LoopState, t: f64, more: bool) -> CascadeOutput {
         match self.spec.mode {
             Mode::Continuous { .. } => {
                 let j = Joint { plant: *s.plant.state(), control: s.ctrl, energy: s.energy, impulse: s.impulse };
-                let (out, d) = self.joint_rhs(&s.plant, t, &j);
-                (out, Some(d))
+                self.joint_rhs(&s.plant, &mut s.stage, t, &j, &mut s.k1)
             }
             Mode::Sampled { .. } => {
                 let mut next = s.ctrl;
@@ -306,19 +323,20 @@ impl<'a> ClosedLoop<'a> {
                 if more {
                     s.ctrl = next;
                 }
-                (out, None)
+                out
             }
         }
     }
 
     /// Advances plant, controller and effort integrals from t_k to t_{k+1}.
     #[inline]
-    fn advance(&self, s: &mut LoopState, t: f64, out: &CascadeOutput, k1: Option<Joint>) {
+    fn advance(&self, s: &mut LoopState, t: f64, out: &CascadeOutput) {
         match self.spec.mode {
             Mode::Continuous { dt } => {
                 let j0 = Joint { plant: *s.plant.state(), control: s.ctrl, energy: s.energy, impulse: s.impulse };
-                let k1 = k1.expect("continuous mode evaluates k1 in `output`");
-                let j1 = rk4_step_from(&j0, t, dt, &k1, |t, j| self.joint_rhs(&s.plant, t, j).1);
+                let j1 = rk4_step_from_into(&j0, t, dt, &s.k1, |t, j, d| {
+                    self.joint_rhs(&s.plant, &mut s.stage, t, j, d);
+                });
                 s.ctrl = j1.control;
                 s.energy = j1.energy;
                 s.impulse = j1.impulse;
@@ -383,14 +401,14 @@ pub fn simulate(spec: &RunSpec) -> RunResult {
     let mut diverged = None;
     for k in 0..=n {
         let t = k as f64 * period;
-        let (out, k1) = closed.output(&mut s, t, k < n);
+        let out = closed.output(&mut s, t, k < n);
         rec.sums.integral_sq = s.energy;
         rec.sums.integral_abs = s.impulse;
         rec.observe(k, t, &s.plant, &s.ctrl, &out);
         if k == n {
             break;
         }
-        closed.advance(&mut s, t, &out, k1);
+        closed.advance(&mut s, t, &out);
         if let Some(why) = check(s.plant.state(), &s.ctrl) {
             diverged = Some(divergence(spec, &s.plant, &why));
             break;

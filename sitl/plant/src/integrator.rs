@@ -29,6 +29,26 @@ pub fn rk4_step_from<S: OdeState>(x: &S, t: f64, dt: f64, k1: &S, mut f: impl Fn
     x.axpy(dt / 6.0, k1).axpy(dt / 3.0, &k2).axpy(dt / 3.0, &k3).axpy(dt / 6.0, &k4)
 }
 
+/// [`rk4_step_from`] with a derivative function that writes f(t, x) into its third argument
+/// instead of returning it: for a state of a few hundred bytes (the in-process harness's joint
+/// plant + controller state), returning each stage by value costs a copy per stage. The same
+/// arithmetic in the same order as [`rk4_step_from`], so the same result bit for bit.
+#[inline]
+pub fn rk4_step_from_into<S: OdeState + Default>(
+    x: &S,
+    t: f64,
+    dt: f64,
+    k1: &S,
+    mut f: impl FnMut(f64, &S, &mut S),
+) -> S {
+    let half = 0.5 * dt;
+    let (mut k2, mut k3, mut k4) = (S::default(), S::default(), S::default());
+    f(t + half, &x.axpy(half, k1), &mut k2);
+    f(t + half, &x.axpy(half, &k2), &mut k3);
+    f(t + dt, &x.axpy(dt, &k3), &mut k4);
+    x.axpy(dt / 6.0, k1).axpy(dt / 3.0, &k2).axpy(dt / 3.0, &k3).axpy(dt / 6.0, &k4)
+}
+
 impl OdeState for f64 {
     #[inline]
     fn axpy(&self, h: f64, d: &Self) -> Self {
@@ -63,6 +83,17 @@ mod tests {
         let e2 = error_with_steps(100);
         let order = (e1 / e2).log2();
         assert!((order - 4.0).abs() < 0.15, "observed order {order}");
+    }
+
+    #[test]
+    fn the_in_place_step_is_the_returning_step_bit_for_bit() {
+        let f = |t: f64, x: &[f64; 2]| [x[1] * t.cos(), -x[0] + 0.3 * t];
+        let x = [0.7, -1.3];
+        let (t, dt) = (0.4, 0.01);
+        let k1 = f(t, &x);
+        let returned = rk4_step_from(&x, t, dt, &k1, f);
+        let in_place = rk4_step_from_into(&x, t, dt, &k1, |t, x, d| *d = f(t, x));
+        assert_eq!(returned.map(f64::to_bits), in_place.map(f64::to_bits));
     }
 
     #[test]

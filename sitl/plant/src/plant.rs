@@ -212,35 +212,42 @@ impl Plant {
     /// The right-hand side dx/dt at time `t` with the current step's regime.
     #[inline]
     pub fn rhs(&self, t: f64, x: &PlantState, input: &ActuatorInput) -> PlantState {
-        self.rhs_with_trig(t, x, &EulerTrig::new(&x.euler), input)
+        self.rhs_with_trig(x, &EulerTrig::new(&x.euler), &self.disturbance(t), input)
     }
 
-    /// [`Self::rhs`] for a caller that already has the trigonometry of `x.euler` (the
-    /// in-process harness shares it with the controller: one `sin_cos` per angle per stage).
+    /// [`Self::rhs`] for a caller that already has the trigonometry of `x.euler` and the
+    /// disturbance `w2` = [`Self::disturbance`] at the stage time (the in-process harness shares
+    /// the trigonometry with the controller, one `sin_cos` per angle per stage, and evaluates w2
+    /// once for RK4's two midpoint stages).
     #[inline]
-    pub fn rhs_with_trig(&self, t: f64, x: &PlantState, trig: &EulerTrig, input: &ActuatorInput) -> PlantState {
-        let w2 = self.disturbance(t);
+    pub fn rhs_with_trig(
+        &self,
+        x: &PlantState,
+        trig: &EulerTrig,
+        w2: &Vector3<f64>,
+        input: &ActuatorInput,
+    ) -> PlantState {
         match (self.actuator.model, input) {
             (ActuatorModel::Ideal, ActuatorInput::Wrench { thrust, torque }) => {
-                self.body.derivative(x, trig, self.weights(), &w2, *thrust, torque)
+                self.body.derivative(x, trig, self.weights(), w2, *thrust, torque)
             }
             (ActuatorModel::Rotors, ActuatorInput::Motors(cmd)) => {
                 let rotors = &self.actuator.rotors;
                 let (u, tau) = rotors.wrench(&x.rotor_thrust);
-                let mut d = self.body.derivative(x, trig, self.weights(), &w2, u, &tau);
+                let mut d = self.body.derivative(x, trig, self.weights(), w2, u, &tau);
                 d.rotor_thrust = rotors.thrust_rate(&self.thrust_setpoint(cmd), &x.rotor_thrust);
                 d
             }
             // A wrench request on a rotor plant: no motors respond (a configuration error that
             // the callers reject up front); the rotors spin down.
             (ActuatorModel::Rotors, ActuatorInput::Wrench { .. }) => {
-                self.rhs_with_trig(t, x, trig, &ActuatorInput::Motors(Vector4::zeros()))
+                self.rhs_with_trig(x, trig, w2, &ActuatorInput::Motors(Vector4::zeros()))
             }
             // Motor commands on an ideal plant: apply the wrench the rotor geometry would give.
             (ActuatorModel::Ideal, ActuatorInput::Motors(cmd)) => {
                 let rotors = &self.actuator.rotors;
                 let (u, tau) = rotors.wrench(&self.thrust_setpoint(cmd));
-                self.body.derivative(x, trig, self.weights(), &w2, u, &tau)
+                self.body.derivative(x, trig, self.weights(), w2, u, &tau)
             }
         }
     }
