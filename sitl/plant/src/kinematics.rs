@@ -4,6 +4,10 @@
 use nalgebra::{Matrix3, Vector3};
 
 /// Sines and cosines of the ZYX Euler angles η2 = (φ, θ, ψ), computed once per evaluation.
+///
+/// They come from the `libm` crate's `sincos` (the FreeBSD msun kernels, error < 1 ulp): at the
+/// small angles of flight it costs about half the C library's `sincos`, which saves and restores
+/// the rounding mode on every call, and it gives the same bits on every host.
 #[derive(Clone, Copy, Debug)]
 pub struct EulerTrig {
     pub s_phi: f64,
@@ -17,9 +21,9 @@ pub struct EulerTrig {
 impl EulerTrig {
     #[inline]
     pub fn new(euler: &Vector3<f64>) -> Self {
-        let (s_phi, c_phi) = euler.x.sin_cos();
-        let (s_theta, c_theta) = euler.y.sin_cos();
-        let (s_psi, c_psi) = euler.z.sin_cos();
+        let (s_phi, c_phi) = libm::sincos(euler.x);
+        let (s_theta, c_theta) = libm::sincos(euler.y);
+        let (s_psi, c_psi) = libm::sincos(euler.z);
         Self { s_phi, c_phi, s_theta, c_theta, s_psi, c_psi }
     }
 
