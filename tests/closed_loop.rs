@@ -1,5 +1,6 @@
 //! Closed-loop flights of the paper's study: every controller tracks the reference in both
-//! scenarios, and the same configuration gives bit-identical output twice.
+//! scenarios within 2.5× of its observed errors, and the same configuration gives
+//! bit-identical output twice.
 
 use autopilot::experiment::{paper_run, simulate, Mode, Variant};
 
@@ -23,29 +24,55 @@ fn tracking(variant: Variant, scenario: u8) -> (f64, f64) {
     (worst_pos, (sum / n).sqrt())
 }
 
-/// Bounds: the outer loop is an exact feedback linearization started on the trajectory, so the
-/// position error stays at the level the attitude loop lets through (well under a millimetre); the rate
-/// loops with K1 ≈ 10³ rad/s hold |ν − ν2d| near |w2|/K1 ≈ 5e-4 rad/s, plus the transient of
-/// ν2(0) = IC1 and the inertia switch at 4 s.
-const POSITION_BOUND: f64 = 1e-3; // m
-const RATE_RMS_BOUND: f64 = 3e-3; // rad/s
+/// Bounds per controller and scenario, about 2.5× the observed values (max |position error| on
+/// [1, 7] s, m; RMS |ν2 − ν2d| on [0.1, 7] s, rad/s), so that a law that tracks markedly worse
+/// than it does now fails, not only one that diverges. Observed (dt = 1e-5, IC1):
+///
+/// | controller | s1 position | s1 rate  | s2 position | s2 rate  |
+/// |------------|-------------|----------|-------------|----------|
+/// | ecaa       | 1.717e-5    | 2.933e-4 | 3.874e-5    | 5.298e-4 |
+/// | new        | 3.695e-5    | 5.572e-4 | 9.942e-5    | 1.098e-3 |
+/// | new-exact  | 2.125e-5    | 3.362e-4 | 5.730e-5    | 6.695e-4 |
+/// | asmc       | 1.825e-5    | 1.057e-4 | 3.714e-5    | 1.630e-4 |
+/// | pid        | 4.138e-6    | 1.365e-4 | 6.772e-6    | 1.846e-4 |
+///
+/// The PID (integral action, no adaptation) tracks best here: these bounds do not tell adaptive
+/// from fixed-gain laws; `tests/adaptation.rs` does.
+fn bounds(variant: Variant, scenario: u8) -> (f64, f64) {
+    match (variant, scenario) {
+        (Variant::Ecaa, 1) => (4e-5, 7e-4),
+        (Variant::New, 1) => (9e-5, 1.4e-3),
+        (Variant::NewExact, 1) => (5e-5, 8e-4),
+        (Variant::Asmc, 1) => (4.5e-5, 2.5e-4),
+        (Variant::Pid, 1) => (1e-5, 3.4e-4),
+        (Variant::Ecaa, _) => (1e-4, 1.3e-3),
+        (Variant::New, _) => (2.5e-4, 2.7e-3),
+        (Variant::NewExact, _) => (1.4e-4, 1.7e-3),
+        (Variant::Asmc, _) => (9e-5, 4e-4),
+        (Variant::Pid, _) => (1.7e-5, 4.6e-4),
+    }
+}
 
-#[test]
-fn every_controller_tracks_in_scenario_1() {
+fn every_controller_tracks(scenario: u8) {
     for v in Variant::ALL {
-        let (pos, rate) = tracking(v, 1);
-        println!("scenario 1 {}: max |position error| {pos:.3e} m, rms rate error {rate:.3e} rad/s", v.name());
-        assert!(pos < POSITION_BOUND && rate < RATE_RMS_BOUND, "{}: {pos} m, {rate} rad/s", v.name());
+        let (pos, rate) = tracking(v, scenario);
+        let (pos_bound, rate_bound) = bounds(v, scenario);
+        println!(
+            "scenario {scenario} {}: max |position error| {pos:.3e} m (bound {pos_bound:.1e}), rms rate error {rate:.3e} rad/s (bound {rate_bound:.1e})",
+            v.name()
+        );
+        assert!(pos < pos_bound && rate < rate_bound, "{}: {pos} m, {rate} rad/s", v.name());
     }
 }
 
 #[test]
+fn every_controller_tracks_in_scenario_1() {
+    every_controller_tracks(1);
+}
+
+#[test]
 fn every_controller_tracks_in_scenario_2() {
-    for v in Variant::ALL {
-        let (pos, rate) = tracking(v, 2);
-        println!("scenario 2 {}: max |position error| {pos:.3e} m, rms rate error {rate:.3e} rad/s", v.name());
-        assert!(pos < POSITION_BOUND && rate < RATE_RMS_BOUND, "{}: {pos} m, {rate} rad/s", v.name());
-    }
+    every_controller_tracks(2);
 }
 
 #[test]
