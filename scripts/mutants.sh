@@ -1,0 +1,51 @@
+#!/usr/bin/env bash
+# Mutation testing of the control laws with cargo-mutants: each mutant (an operator swapped, a
+# sign deleted, a function body replaced by a default) is built and run against the tests that
+# check the laws' formulas, and must make one of them fail. Not run by CI: on 2 cores a single
+# file of src/control/rate/ takes hours.
+#
+#   scripts/mutants.sh                                   # every file of src/control/
+#   scripts/mutants.sh src/control/rate/new_scheme.rs    # only these files
+#   scripts/mutants.sh src/control/rate/*.rs -- -F update   # extra cargo-mutants options after --
+#
+# The test set kills mutants fast: the lib's unit tests, `lyapunov` (ECAA's and the new
+# scheme's exact energy balances), `new_scheme_update` (finite differences through
+# `NewScheme::evaluate`), `adaptation` (closed loop: estimates converge, adaptive beats fixed
+# gains) and `closed_loop` (tracking bounds), in the release profile (opt-level 2 with thin LTO:
+# the closed-loop tests dominate, and run several times faster than unoptimized). Override the
+# set with MUTANTS_TESTS="--lib --test lyapunov". The warm target/ is copied to the scratch
+# tree, one job at a time (-j 1; two parallel builds do not fit in the memory of a small VM),
+# each cargo command limited to MUTANTS_TIMEOUT seconds (default 600). The results land in
+# target/mutants/mutants.out/ (caught.txt, missed.txt, timeout.txt, unviable.txt).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+if ! cargo mutants --version >/dev/null 2>&1; then
+    cargo install cargo-mutants --locked
+fi
+
+files=()
+extra=()
+while (($#)); do
+    if [[ $1 == -- ]]; then
+        shift
+        extra=("$@")
+        break
+    fi
+    files+=(--file "$1")
+    shift
+done
+((${#files[@]})) || files=(--file 'src/control/**/*.rs')
+
+read -r -a tests <<<"${MUTANTS_TESTS:---lib --test lyapunov --test new_scheme_update --test adaptation --test closed_loop}"
+timeout=${MUTANTS_TIMEOUT:-600}
+
+mkdir -p target/mutants
+exec cargo mutants \
+    --package autopilot --test-package autopilot \
+    "${files[@]}" \
+    --profile release --copy-target=true --baseline=skip \
+    --jobs 1 --timeout "$timeout" --build-timeout "$((3 * timeout))" \
+    --output target/mutants \
+    "${extra[@]}" \
+    -- "${tests[@]}"
