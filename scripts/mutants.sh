@@ -15,7 +15,9 @@
 # the closed-loop tests dominate, and run several times faster than unoptimized). Override the
 # set with MUTANTS_TESTS="--lib --test lyapunov". The warm target/ is copied to the scratch
 # tree, one job at a time (-j 1; two parallel builds do not fit in the memory of a small VM),
-# each cargo command limited to MUTANTS_TIMEOUT seconds (default 600). The results land in
+# tests limited to MUTANTS_TIMEOUT seconds (default 600), builds to MUTANTS_BUILD_TIMEOUT
+# (default 3600: the first mutant's build rebuilds the scratch copy from scratch, as cargo finds
+# the copied artifacts stale; about 15 minutes on a loaded 2-core VM). The results land in
 # target/mutants/mutants.out/ (caught.txt, missed.txt, timeout.txt, unviable.txt).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -39,13 +41,14 @@ done
 
 read -r -a tests <<<"${MUTANTS_TESTS:---lib --test lyapunov --test new_scheme_update --test adaptation --test closed_loop}"
 timeout=${MUTANTS_TIMEOUT:-600}
+build_timeout=${MUTANTS_BUILD_TIMEOUT:-3600}
 
 mkdir -p target/mutants
 exec cargo mutants \
     --package autopilot --test-package autopilot \
     "${files[@]}" \
     --profile release --copy-target=true --baseline=skip \
-    --jobs 1 --timeout "$timeout" --build-timeout "$((3 * timeout))" \
+    --jobs 1 --timeout "$timeout" --build-timeout "$build_timeout" \
     --output target/mutants \
     "${extra[@]}" \
     -- "${tests[@]}"
