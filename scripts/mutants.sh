@@ -40,6 +40,12 @@ done
 ((${#files[@]})) || files=(--file 'src/control/**/*.rs')
 
 read -r -a tests <<<"${MUTANTS_TESTS:---lib --test lyapunov --test new_scheme_update --test adaptation --test closed_loop}"
+# The target selection goes to every cargo invocation (-C), so that the build phase of each
+# mutant (`cargo test --no-run`) builds these test binaries only, not all of the package's.
+targets=()
+for t in "${tests[@]}"; do
+    targets+=("--cargo-arg=$t")
+done
 timeout=${MUTANTS_TIMEOUT:-600}
 build_timeout=${MUTANTS_BUILD_TIMEOUT:-3600}
 
@@ -50,5 +56,5 @@ exec cargo mutants \
     --profile release --copy-target=true --baseline=skip \
     --jobs 1 --timeout "$timeout" --build-timeout "$build_timeout" \
     --output target/mutants \
-    "${extra[@]}" \
-    -- "${tests[@]}"
+    "${targets[@]}" \
+    "${extra[@]}"
