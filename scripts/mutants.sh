@@ -6,6 +6,7 @@
 #
 #   scripts/mutants.sh                                   # every file of src/control/
 #   scripts/mutants.sh src/control/rate/new_scheme.rs    # only these files
+#   scripts/mutants.sh src/control/rate/                 # or directories
 #   scripts/mutants.sh src/control/rate/*.rs -- -F update   # extra cargo-mutants options after --
 #
 # The test set kills mutants fast: the lib's unit tests, `lyapunov` (ECAA's and the new
@@ -34,7 +35,11 @@ while (($#)); do
         extra=("$@")
         break
     fi
-    files+=(--file "$1")
+    if [[ -d $1 ]]; then
+        files+=(--file "${1%/}/**/*.rs")
+    else
+        files+=(--file "$1")
+    fi
     shift
 done
 ((${#files[@]})) || files=(--file 'src/control/**/*.rs')
