@@ -4,8 +4,9 @@
 //!
 //! ECAA: Theorem 3.1 gives V̇ ≤ −ν̃ᵀ K1 ν̃ − ν̃ᵀ K2 χ ≤ 0. With constant parameters that bound is
 //! an equality, so the change of V over a run equals the integrated dissipation to integration
-//! accuracy (2e-9 relative here): a sign error in any adaptation law (ŵ1's flipped gives 7e-6)
-//! breaks it.
+//! accuracy (2e-9 relative here). The estimates start away from zero so that every term of s
+//! weighs in: a sign error in an adaptation law (ŵ1's flipped gives 9e-5) or in s (−ŵ1 f for
+//! +ŵ1 f gives 8e-5) breaks it.
 //!
 //! New scheme: (37) is an inequality (Young's on ν̃ᵀΦ); the identity before it, with the
 //! residual of (34)'s approximate partials, is checked exactly (see
@@ -104,6 +105,9 @@ fn energy_balance(law: &Ecaa, inertia: V3, l: V3, seconds: f64) -> (f64, f64, f6
     let nu0 = V3::new(0.12, -1.0, 0.003);
     let mut s = Loop { nu: nu0, law: law.initial_state(&RateInput { rates: nu0, command: command(0.0) }) };
     s.law.nu_hat += V3::new(0.05, -0.05, 0.02);
+    // Estimates away from zero, so that every term of s = K1 e + K2 χ + ŵ1 f + ŵ2 weighs in.
+    s.law.w1 = V3::new(-0.4, 0.5, 0.2);
+    s.law.w2 = V3::new(0.03, -0.04, 0.05);
     let v0 = lyapunov(law, &s, &weights, &l);
     let mut b = Balance { state: s, dissipated: 0.0 };
     let dt = 1e-6;

@@ -1,4 +1,4 @@
-//! The guard on the adaptive rate laws (issue 9), each trigger forced in flight: a non-finite
+//! The guard on the adaptive rate laws, each trigger forced in flight: a non-finite
 //! value, an estimate at its bound for AC_GUARD_BND_T, a rate-tracking error above
 //! AC_GUARD_ERR for AC_GUARD_ERR_T. Each hands the rate loop over to the PID law bumplessly,
 //! says which trigger fired in a STATUSTEXT, and the vehicle flies on.

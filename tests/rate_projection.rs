@@ -1,4 +1,4 @@
-//! The projection of the adaptive estimates (issue 9), law by law with the flying bounds the
+//! The projection of the adaptive estimates, law by law with the flying bounds the
 //! default parameters give: inside the boxes the projected laws are the paper's laws bit for
 //! bit; a wild set point or measurement leaves every estimate in its box; on an axis the
 //! actuators cut, the estimates hold.
@@ -69,7 +69,7 @@ fn inside_the_boxes_the_projected_laws_are_the_papers_bit_for_bit() {
     assert_ne!(end.gain, c.asmc.gain0, "the switching gain moved");
 }
 
-/// The wild inputs of issue 9 and worse, each for one sample between calm ones.
+/// The wild inputs that once drove the unbounded laws away, and worse, each for one sample between calm ones.
 fn wild_inputs() -> Vec<RateInput> {
     let zero = V3::zeros();
     let rates = |v: V3| RateInput { rates: v, command: zero };
@@ -101,7 +101,7 @@ fn a_wild_set_point_or_measurement_leaves_every_ecaa_estimate_in_its_box() {
             assert!(b.nu_hat.contains(&st.nu_hat), "ν̂ {:?}", st.nu_hat);
         }
     }
-    // The unbounded law of the paper runs away on the first of them (what issue 9 saw).
+    // The unbounded law of the paper runs away on the first of them.
     let free = Ecaa { bounds: None, ..law };
     let mut st = free.initial_state(&calm(0));
     free.sample(&mut st, &wild_inputs()[0], TS);

@@ -26,7 +26,7 @@ const SPIN_RECOVERY: f64 = 5.0;
 const RATE_QUIET: f64 = 0.05;
 /// Quiet: every torque command below this, N·m (the yaw authority is 0.38 N·m, roll's 4.2).
 const TORQUE_QUIET: f64 = 0.05;
-/// No command on the way may exceed this, N·m (issue 9 saw ±4,100 N·m and 2.3e111 N·m).
+/// No command on the way may exceed this, N·m (the unbounded laws, run away, reached ±4,100 N·m and 2.3e111 N·m).
 const TORQUE_SANE: f64 = 50.0;
 /// The same when ν2d may reach 1800 deg/s: the proportional demand K1 e I_z of a 31 rad/s yaw
 /// error alone is 100 N·m.

@@ -1,4 +1,4 @@
-"""The plant link under faults, from outside the processes (issue 9, reproductions 3, 4 and 7):
+"""The plant link under faults, from outside the processes:
 
 * the impairment matrix: `sitl` and `autopilot run` with scripts/udp_impair.py between them
   (drop, duplicate, reorder, delay, all at once), a take-off to 3 m and a landing at

@@ -50,7 +50,7 @@ TCP_BASE_PORT = 5760
 
 pytestmark = pytest.mark.timeout(240)
 
-KEY = hashlib.sha256(b"issue 9: the ground station's key").digest()
+KEY = hashlib.sha256(b"the ground station's key").digest()
 WRONG_KEY = hashlib.sha256(b"somebody else's key").digest()
 FORCE_DISARM = 21196  # COMPONENT_ARM_DISARM param2: disarm even in flight
 TAKEOFF_ALT = 5.0

@@ -204,4 +204,30 @@ mod tests {
             assert!((d.nu_hat[i] + law.k1[i] * (st.nu_hat[i] - inp.command[i])).abs() < 1e-9);
         }
     }
+
+    #[test]
+    fn the_w3_floor_holds_only_a_falling_estimate_at_or_below_it() {
+        let floor = 0.2;
+        let free = Ecaa::default();
+        let floored = Ecaa { w3_floor: Some(floor), ..Ecaa::default() };
+        // e > 0 on every axis, so s > 0 and the sign of ν̃ sets the sign of ŵ̇3 = Γ3 ν̃ s.
+        let inp = RateInput { rates: V3::new(0.12, -0.3, 0.3), command: V3::new(0.0, -0.5, 0.0) };
+        // ŵ3 at, below and above the floor on the three axes.
+        let w3 = V3::new(floor, 0.1, 0.3);
+        let state = |nu_tilde: f64| RateState { nu_hat: inp.rates - V3::repeat(nu_tilde), w3, ..Default::default() };
+
+        let falling = state(-0.05);
+        let (_, d_free) = free.evaluate(&falling, &inp);
+        assert!(d_free.w3.iter().all(|&x| x < 0.0), "ŵ3 falls on every axis: {d_free:?}");
+        let (_, d) = floored.evaluate(&falling, &inp);
+        assert_eq!(d.w3[0], 0.0, "held at the floor");
+        assert_eq!(d.w3[1], 0.0, "held below the floor");
+        assert_eq!(d.w3[2], d_free.w3[2], "free above the floor");
+
+        let rising = state(0.05);
+        let (_, d_free) = free.evaluate(&rising, &inp);
+        assert!(d_free.w3.iter().all(|&x| x > 0.0), "ŵ3 rises on every axis: {d_free:?}");
+        let (_, d) = floored.evaluate(&rising, &inp);
+        assert_eq!(d.w3, d_free.w3, "a rising estimate is never held");
+    }
 }
