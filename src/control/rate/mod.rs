@@ -310,3 +310,75 @@ impl RateLaw for RateController {
         dispatch!(self, l => l.at_bound(state, input))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    //! The contract of [`RateLaw`] that every law keeps, whatever its equations.
+    use super::*;
+
+    fn bounds() -> EstimateBounds {
+        EstimateBounds {
+            w1: Interval::symmetric(V3::repeat(1.0)),
+            w2: Interval::symmetric(V3::repeat(50.0)),
+            w3: Interval::within_factor(V3::new(0.16, 0.16, 0.32), 4.0),
+            nu_hat: Interval::symmetric(V3::repeat(4.0)),
+        }
+    }
+
+    fn laws() -> [RateController; 4] {
+        [
+            RateController::Pid(Pid::default()),
+            RateController::Ecaa(Ecaa::default()),
+            RateController::NewScheme(NewScheme::default()),
+            RateController::Asmc(Asmc::default()),
+        ]
+    }
+
+    /// A tumbling vehicle with its reference model off the plant, so that every term is non-zero.
+    const INPUT: RateInput = RateInput { rates: V3::new(0.12, -1.0, 0.3), command: V3::new(0.0, -0.5, 0.1) };
+
+    #[test]
+    fn sample_is_sample_limited_without_saturation() {
+        for law in laws() {
+            let mut a = law.initial_state(&INPUT);
+            a.nu_hat += V3::new(0.05, -0.05, 0.02);
+            let mut b = a;
+            for k in 0..10 {
+                let ta = law.sample(&mut a, &INPUT, 1e-3);
+                let tb = law.sample_limited(&mut b, &INPUT, 1e-3, &Saturation::NONE);
+                assert!(ta.norm() > 1e-3, "{:?}: a torque at sample {k}", law.kind());
+                assert_eq!(ta, tb, "{:?}: the same torque at sample {k}", law.kind());
+                assert_eq!(a, b, "{:?}: the same state at sample {k}", law.kind());
+            }
+        }
+    }
+
+    #[test]
+    fn the_bumpless_state_gives_the_handed_over_torque() {
+        let torque = V3::new(0.4, -0.3, 0.05);
+        // The ASMC keeps the trait's default, a restart (its switching term has no state to
+        // absorb a torque).
+        for law in laws().into_iter().filter(|l| l.kind() != RateKind::Asmc) {
+            let state = law.bumpless_state(&INPUT, &torque);
+            let (tau, _) = law.evaluate(&state, &INPUT);
+            assert!((tau - torque).norm() < 1e-9, "{:?}: τ {tau:?}, handed over {torque:?}", law.kind());
+        }
+    }
+
+    #[test]
+    fn a_bounded_law_reports_an_estimate_at_its_bound() {
+        let b = bounds();
+        let adaptive = [
+            RateController::Ecaa(Ecaa { bounds: Some(b), ..Ecaa::default() }),
+            RateController::NewScheme(NewScheme { bounds: Some(b), ..NewScheme::default() }),
+        ];
+        for law in adaptive {
+            let inside = law.initial_state(&INPUT);
+            assert_eq!(law.at_bound(&inside, &INPUT), None, "{:?}: the initial estimates are inside", law.kind());
+            let mut at_face = inside;
+            at_face.w3.y = b.w3.lo.y + inside.w3.y - law.estimates(&inside, &INPUT).w3.y;
+            let hit = law.at_bound(&at_face, &INPUT);
+            assert_eq!(hit, Some(AtBound { estimate: Estimate::W3, axis: 1 }), "{:?}", law.kind());
+        }
+    }
+}
