@@ -425,4 +425,55 @@ mod tests {
         let bracket = l.k1.component_mul(&e) + l.k2.component_mul(&chi) + est.w1.component_mul(&f) + est.w2;
         assert!((tau + est.w3.component_mul(&bracket)).norm() < 1e-9);
     }
+
+    #[test]
+    fn with_bounds_the_torque_takes_the_clamped_estimates() {
+        // Λ large enough that ρ moves θ̂ = ŵ − ρ well away from ŵ.
+        let free = NewScheme {
+            lambda1: V3::repeat(1.0),
+            lambda2: V3::repeat(0.1),
+            lambda3: V3::repeat(0.01),
+            chi: Chi::Sign,
+            ..NewScheme::default()
+        };
+        let inp = RateInput { rates: V3::new(0.3, -0.6, 0.2), command: V3::new(0.1, -0.1, 0.0) };
+        let st = RateState {
+            nu_hat: V3::new(0.25, -0.5, 0.1),
+            w1: V3::new(0.1, 0.2, 0.3),
+            w2: V3::new(0.01, 0.0, -0.01),
+            w3: V3::new(0.2, 0.1, 0.3),
+            ..Default::default()
+        };
+        let wide = Interval::symmetric(V3::repeat(1.0));
+        let w3_box = Interval::within_factor(V3::new(0.16, 0.16, 0.32), 4.0);
+        let nu_hat = Interval::symmetric(V3::repeat(4.0));
+        // θ̂1 = ŵ1 − ρ1 ≈ (0.064, 0.164, 0.264): out on two axes of ±0.15; θ̂2 = ŵ2 − ρ2 ≈
+        // (0.04, −0.06, 0.01): out of ±0.005 on every axis. One box at a time, then both.
+        let cases = [
+            EstimateBounds { w1: Interval::symmetric(V3::repeat(0.15)), w2: wide, w3: w3_box, nu_hat },
+            EstimateBounds { w1: wide, w2: Interval::symmetric(V3::repeat(0.005)), w3: w3_box, nu_hat },
+            EstimateBounds {
+                w1: Interval::symmetric(V3::repeat(0.15)),
+                w2: Interval::symmetric(V3::repeat(0.005)),
+                w3: w3_box,
+                nu_hat,
+            },
+        ];
+        let est = free.estimates(&st, &inp);
+        let e = inp.rates - inp.command;
+        let chi = (inp.rates - st.nu_hat).map(f64::signum);
+        let f = gyroscopic(&inp.rates);
+        for b in cases {
+            let law = NewScheme { bounds: Some(b), ..free };
+            let (tau, _) = law.evaluate(&st, &inp);
+            // Independently: S of (35) with the clamped θ̂1, θ̂2; ρ3 = −Λ3 ν S; θ̂3 = ŵ3 − ρ3 clamped.
+            let (t1, t2) = (b.w1.clamp(&est.w1), b.w2.clamp(&est.w2));
+            assert!(t1 != est.w1 || t2 != est.w2, "the case clamps something");
+            let s = free.k1.component_mul(&e) + free.k2.component_mul(&chi) + t1.component_mul(&f) + t2;
+            let rho3 = -free.lambda3.component_mul(&inp.rates.component_mul(&s));
+            let t3 = b.w3.clamp(&(st.w3 - rho3));
+            let expected = -t3.component_mul(&s);
+            assert!((tau - expected).norm() < 1e-12 * expected.norm(), "τ {tau:?}, expected {expected:?}");
+        }
+    }
 }
