@@ -404,6 +404,11 @@ mod tests {
         let est = l.estimates(&st, &inp);
         assert!(est.w1.norm() < 1e-15 && est.w2.norm() < 1e-15);
         assert!((est.w3 - l.inertia_guess).norm() < 1e-15);
+        // The reference model starts on the plant (ν̂ = ν, χ = 0), so τ(0) = −I_guess ⊙ K1 e.
+        assert_eq!(st.nu_hat, inp.rates);
+        let (tau, _) = l.evaluate(&st, &inp);
+        let expected = -l.inertia_guess.component_mul(&l.k1.component_mul(&(inp.rates - inp.command)));
+        assert!((tau - expected).norm() < 1e-12 * expected.norm(), "τ(0) {tau:?}, expected {expected:?}");
     }
 
     #[test]
