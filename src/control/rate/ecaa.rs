@@ -99,6 +99,8 @@ impl Ecaa {
 }
 
 /// The continuous projection of (23) and (27): outward rates removed at a face.
+/// ν̂'s line is a guard only: `limit` clamps ν2d into the same box, so at a face of it
+/// ν̂̇ = −K1 (ν̂ − ν2d) of (23) never points out.
 fn project_rates(b: &EstimateBounds, state: &RateState, d: RateState) -> RateState {
     RateState {
         nu_hat: b.nu_hat.project_rate(&state.nu_hat, &d.nu_hat),

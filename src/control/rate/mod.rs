@@ -366,6 +366,56 @@ mod tests {
     }
 
     #[test]
+    fn the_continuous_projection_holds_every_estimate_pushing_out_of_its_box() {
+        let b = bounds();
+        let pairs = [
+            (RateController::Ecaa(Ecaa::default()), RateController::Ecaa(Ecaa { bounds: Some(b), ..Ecaa::default() })),
+            (
+                RateController::NewScheme(NewScheme::default()),
+                RateController::NewScheme(NewScheme { bounds: Some(b), ..NewScheme::default() }),
+            ),
+        ];
+        // Just beyond the face the free law pushes toward ("at and beyond a face" projects).
+        let face = |bx: &Interval, rate: &V3| {
+            V3::from_fn(|i, _| {
+                let margin = 1e-9 * (bx.hi[i] - bx.lo[i]);
+                if rate[i] > 0.0 {
+                    bx.hi[i] + margin
+                } else {
+                    bx.lo[i] - margin
+                }
+            })
+        };
+        for (free, bounded) in pairs {
+            let mut st = free.initial_state(&INPUT);
+            st.nu_hat += V3::new(0.05, -0.05, 0.02);
+            // Move the effective estimates θ̂ (ŵ − ρ for the new scheme, ŵ for ECAA) onto the
+            // faces; ρ3 depends on ŵ1, ŵ2, so settle in a few rounds.
+            for _ in 0..4 {
+                let (_, d) = free.evaluate(&st, &INPUT);
+                let est = free.estimates(&st, &INPUT);
+                st.w1 += face(&b.w1, &d.w1) - est.w1;
+                st.w2 += face(&b.w2, &d.w2) - est.w2;
+                st.w3 += face(&b.w3, &d.w3) - est.w3;
+            }
+            let (_, d_free) = free.evaluate(&st, &INPUT);
+            let est = free.estimates(&st, &INPUT);
+            for (name, x, rate, bx) in
+                [("θ̂1", est.w1, d_free.w1, b.w1), ("θ̂2", est.w2, d_free.w2, b.w2), ("θ̂3", est.w3, d_free.w3, b.w3)]
+            {
+                for i in 0..3 {
+                    let outward = (x[i] >= bx.hi[i] && rate[i] > 0.0) || (x[i] <= bx.lo[i] && rate[i] < 0.0);
+                    assert!(outward, "{:?}: {name}[{i}] = {} at a face, pushed out by {}", free.kind(), x[i], rate[i]);
+                }
+            }
+            let (_, d) = bounded.evaluate(&st, &INPUT);
+            assert_eq!((d.w1, d.w2, d.w3), (V3::zeros(), V3::zeros(), V3::zeros()), "{:?}", free.kind());
+            // ν̂ keeps its reference model (23): ν2d is inside its box.
+            assert_eq!(d.nu_hat, d_free.nu_hat, "{:?}", free.kind());
+        }
+    }
+
+    #[test]
     fn a_bounded_law_reports_an_estimate_at_its_bound() {
         let b = bounds();
         let adaptive = [

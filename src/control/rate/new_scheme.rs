@@ -197,6 +197,8 @@ impl NewScheme {
     }
 
     /// The continuous projection of (34): ŵ̇ removed where θ̂ = ŵ − ρ is at a face and ŵ̇ points out.
+    /// ν̂'s line is a guard only: `limit` clamps ν2d into the same box, so at a face of it
+    /// ν̂̇ = −K1 (ν̂ − ν2d) of (23) never points out.
     fn project_rates(b: &EstimateBounds, state: &RateState, r: &Rho, d: RateState) -> RateState {
         RateState {
             nu_hat: b.nu_hat.project_rate(&state.nu_hat, &d.nu_hat),
