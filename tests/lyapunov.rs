@@ -18,20 +18,10 @@ use autopilot::control::V3;
 use partials::designed_partials;
 use plant::integrator::{rk4_step, OdeState};
 use plant::vehicle::AttitudeWeights;
+use rate_loop::Loop;
 
 mod partials;
-
-#[derive(Clone, Copy)]
-struct Loop {
-    nu: V3,
-    law: RateState,
-}
-
-impl OdeState for Loop {
-    fn axpy(&self, h: f64, d: &Self) -> Self {
-        Loop { nu: self.nu + d.nu * h, law: self.law.axpy(h, &d.law) }
-    }
-}
+mod rate_loop;
 
 fn command(t: f64) -> V3 {
     V3::new(0.2 * (3.0 * t).sin(), 0.3 * (2.0 * t).cos(), 0.1 * t.sin())

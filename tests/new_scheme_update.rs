@@ -25,23 +25,13 @@
 //! with the mutations θ̂2 drifts 0.30 (sign flip), θ̂3 1.9e-4 and 2.0e-4 (terms dropped).
 
 mod partials;
+mod rate_loop;
 
-use autopilot::control::rate::{Drho3, NewScheme, RateInput, RateLaw, RateState};
+use autopilot::control::rate::{Drho3, NewScheme, RateInput, RateLaw};
 use autopilot::control::V3;
 use partials::{designed_partials, fd_jacobian};
-use plant::integrator::{rk4_step, OdeState};
-
-#[derive(Clone, Copy)]
-struct Loop {
-    nu: V3,
-    law: RateState,
-}
-
-impl OdeState for Loop {
-    fn axpy(&self, h: f64, d: &Self) -> Self {
-        Loop { nu: self.nu + d.nu * h, law: self.law.axpy(h, &d.law) }
-    }
-}
+use plant::integrator::rk4_step;
+use rate_loop::Loop;
 
 const COMMAND: V3 = V3::new(0.1, -0.5, 0.2);
 

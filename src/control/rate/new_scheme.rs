@@ -413,9 +413,8 @@ mod tests {
         assert!((tau - expected).norm() < 1e-12 * expected.norm(), "τ(0) {tau:?}, expected {expected:?}");
     }
 
-    #[test]
-    fn torque_equals_minus_theta3_times_the_certainty_equivalent_bracket() {
-        let l = law();
+    /// A state with every estimate and ν̂ away from their initial values, and its input.
+    fn off_nominal() -> (RateInput, RateState) {
         let inp = RateInput { rates: V3::new(0.3, -0.6, 0.2), command: V3::new(0.1, -0.1, 0.0) };
         let st = RateState {
             nu_hat: V3::new(0.25, -0.5, 0.1),
@@ -424,6 +423,13 @@ mod tests {
             w3: V3::new(0.2, 0.1, 0.3),
             ..Default::default()
         };
+        (inp, st)
+    }
+
+    #[test]
+    fn torque_equals_minus_theta3_times_the_certainty_equivalent_bracket() {
+        let l = law();
+        let (inp, st) = off_nominal();
         let (tau, _) = l.evaluate(&st, &inp);
         let est = l.estimates(&st, &inp);
         let e = inp.rates - inp.command;
@@ -443,14 +449,7 @@ mod tests {
             chi: Chi::Sign,
             ..NewScheme::default()
         };
-        let inp = RateInput { rates: V3::new(0.3, -0.6, 0.2), command: V3::new(0.1, -0.1, 0.0) };
-        let st = RateState {
-            nu_hat: V3::new(0.25, -0.5, 0.1),
-            w1: V3::new(0.1, 0.2, 0.3),
-            w2: V3::new(0.01, 0.0, -0.01),
-            w3: V3::new(0.2, 0.1, 0.3),
-            ..Default::default()
-        };
+        let (inp, st) = off_nominal();
         let wide = Interval::symmetric(V3::repeat(1.0));
         let w3_box = Interval::within_factor(V3::new(0.16, 0.16, 0.32), 4.0);
         let nu_hat = Interval::symmetric(V3::repeat(4.0));
