@@ -1,6 +1,6 @@
 //! The HIL link's carriers and plants that do not wait: the real processes over TCP
-//! (`sitl --tcp`, `autopilot run --sim tcp://...`), a plant with a reply window, and a fake
-//! plant that moves on without the autopilot's answers. Instances 115-119.
+//! (`sitl --tcp`, `autopilot run --sim tcp://...`) and a fake plant that moves on without the
+//! autopilot's answers. Instances 115-117 and 119 (the reply window, 118, has its own binary).
 
 mod common;
 
@@ -11,25 +11,6 @@ use mavlink::MavHeader;
 use std::io::Read;
 use std::net::{TcpStream, UdpSocket};
 use std::time::{Duration, Instant};
-
-/// Columns of the plant's truth log: t, x, y, z, ...
-const T: usize = 0;
-const X: usize = 1;
-const Z: usize = 3;
-
-/// The worst distance from (0, 0, `alt`) after `from` s in a truth log.
-fn worst_hover_error(rows: &[Vec<f64>], from: f64, alt: f64) -> f64 {
-    rows.iter()
-        .filter(|r| r[T] >= from)
-        .map(|r| (r[X].powi(2) + r[X + 1].powi(2) + (r[Z] - alt).powi(2)).sqrt())
-        .fold(0.0, f64::max)
-}
-
-/// The number after `key` in `text` (e.g. `missed=` in the plant's counters line).
-fn counter(text: &str, key: &str) -> u64 {
-    let at = text.rfind(key).unwrap_or_else(|| panic!("no {key} in {text}")) + key.len();
-    text[at..].chars().take_while(char::is_ascii_digit).collect::<String>().parse().unwrap()
-}
 
 #[test]
 fn a_hover_over_tcp_holds_position_within_2_cm() {
@@ -93,7 +74,8 @@ fn over_tcp_the_autopilot_waits_for_the_plant_and_survives_its_restart() {
     assert!(ap_out.status.success(), "autopilot exit: {stderr}");
     assert!(stderr.contains("simulator restarted"), "{stderr}");
     assert!(stderr.contains("simulator resets 1"), "{stderr}");
-    let first_rows = read_csv(&first);
+    // The first plant was killed: its log may end in a torn line.
+    let first_rows = read_csv_complete_lines(&first);
     assert!(first_rows.last().unwrap()[T] > 5.0, "the first plant flew: {:?}", first_rows.last());
     let rows = read_csv(&second);
     let last = rows.last().unwrap();
@@ -119,39 +101,6 @@ fn a_second_tcp_connection_is_refused_while_the_first_is_alive() {
     assert!(counter(&err, "steps=") >= 3900, "the flight went on at speed 1: {err}");
     terminate(&ap);
     assert!(ap.wait().unwrap().success());
-}
-
-#[test]
-fn a_plant_with_a_10_ms_reply_window_hovers_without_missing_answers() {
-    let dir = scratch("reply-window");
-    let log = dir.join("truth.csv");
-    let truth = ground_truth_params(&dir);
-    let (_, err) = run_sim_in(
-        &dir,
-        Duration::from_secs(60),
-        &[
-            "--params",
-            &truth,
-            "--instance",
-            "118",
-            "--takeoff",
-            "2",
-            "--speed",
-            "1",
-            "--max-time",
-            "12",
-            "--sitl-arg=--reply-window-ms=10",
-            "--plant-log",
-            log.to_str().unwrap(),
-        ],
-    );
-    let (missed, late) = (counter(&err, "missed="), counter(&err, "late="));
-    println!("reply window 10 ms at speed 1: missed {missed}, late {late}");
-    assert!(missed <= 5, "{err}");
-    assert!(counter(&err, "late steps ") <= missed, "{err}");
-    let rows = read_csv(&log);
-    let worst = worst_hover_error(&rows, 9.0, 2.0);
-    assert!(worst < 0.05, "hover error {worst} m");
 }
 
 /// A step of the fake plant: HIL_SENSOR (id 0) alone, at `time_usec`.

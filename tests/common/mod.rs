@@ -103,10 +103,37 @@ pub fn spawn(bin: &Path, args: &[&str]) -> Child {
         .expect("spawn")
 }
 
+/// Columns of the plant's truth log: t, x, y, z, ...
+pub const T: usize = 0;
+pub const X: usize = 1;
+pub const Z: usize = 3;
+
+/// The worst distance from (0, 0, `alt`) after `from` s in a truth log.
+pub fn worst_hover_error(rows: &[Vec<f64>], from: f64, alt: f64) -> f64 {
+    rows.iter()
+        .filter(|r| r[T] >= from)
+        .map(|r| (r[X].powi(2) + r[X + 1].powi(2) + (r[Z] - alt).powi(2)).sqrt())
+        .fold(0.0, f64::max)
+}
+
+/// The number after `key` in `text` (e.g. `missed=` in the plant's counters line).
+pub fn counter(text: &str, key: &str) -> u64 {
+    let at = text.rfind(key).unwrap_or_else(|| panic!("no {key} in {text}")) + key.len();
+    text[at..].chars().take_while(char::is_ascii_digit).collect::<String>().parse().unwrap()
+}
+
 /// Rows of a CSV log with a header line; every field parsed as f64.
 pub fn read_csv(path: &Path) -> Vec<Vec<f64>> {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     text.lines().skip(1).filter(|l| !l.is_empty()).map(|l| l.split(',').map(|f| f.parse().unwrap()).collect()).collect()
+}
+
+/// Rows of a CSV log written by a process that was killed: only lines that end in a newline
+/// count, since a killed writer may leave a torn last line.
+pub fn read_csv_complete_lines(path: &Path) -> Vec<Vec<f64>> {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let complete = text.split_inclusive('\n').filter(|l| l.ends_with('\n'));
+    complete.skip(1).map(|l| l.trim_end().split(',').map(|f| f.parse().unwrap()).collect()).collect()
 }
 
 /// Sends SIGTERM.
