@@ -13,7 +13,8 @@
 #   1. every mutant against the integration tests of the laws: `lyapunov` (ECAA's and the new
 #      scheme's exact energy balances), `new_scheme_update` (finite differences through
 #      `NewScheme::evaluate`), `adaptation` (closed loop: adaptive beats the same law with zero
-#      adaptation gains, estimates converge) and `closed_loop` (tracking bounds). These link
+#      adaptation gains, estimates converge), `closed_loop` (tracking bounds) and
+#      `baseline_laws` (the ASMC and PID laws against their formulas). These link
 #      against the library built once, so a mutant costs about 30 s (20 s build, 10 s tests).
 #   2. `--iterate`: only the mutants pass 1 missed, again with the library's unit tests
 #      (`--lib` compiles the crate a second time, in its test configuration, which is why it is
@@ -54,7 +55,7 @@ done
 
 # The target selection goes to every cargo invocation (-C), so that the build phase of each
 # mutant (`cargo test --no-run`) builds these test binaries only, not all of the package's.
-law_tests=(--test lyapunov --test new_scheme_update --test adaptation --test closed_loop)
+law_tests=(--test lyapunov --test new_scheme_update --test adaptation --test closed_loop --test baseline_laws)
 cargo_args() {
     for t in "$@"; do
         printf '%s\n' "--cargo-arg=$t"
