@@ -12,6 +12,11 @@ use std::io::Read;
 use std::net::{TcpStream, UdpSocket};
 use std::time::{Duration, Instant};
 
+/// True when the truth log at `path` has a complete row past sim time `t`.
+fn logged_past(path: &std::path::Path, t: f64) -> bool {
+    path.exists() && read_csv_complete_lines(path).last().is_some_and(|row| row[T] > t)
+}
+
 #[test]
 fn a_hover_over_tcp_holds_position_within_2_cm() {
     let dir = scratch("tcp-hover");
@@ -57,7 +62,11 @@ fn over_tcp_the_autopilot_waits_for_the_plant_and_survives_its_restart() {
     let first = dir.join("first.csv");
     let tcp = ["--instance", "116", "--tcp"];
     let mut plant = spawn(&sitl_bin(), &[&tcp[..], &["--speed", "4", "--log", first.to_str().unwrap()]].concat());
-    std::thread::sleep(Duration::from_secs(3));
+    // Killed once it has flown 5 s (about 1.3 s of wall time; a loaded machine takes longer).
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while Instant::now() < deadline && !logged_past(&first, 5.0) {
+        std::thread::sleep(Duration::from_millis(100));
+    }
     plant.kill().unwrap();
     plant.wait().unwrap();
     std::thread::sleep(Duration::from_millis(300));

@@ -56,7 +56,11 @@ impl Pacer {
 
     /// Makes sim time `t` correspond to now.
     pub fn reanchor(&mut self, t: f64) {
-        self.anchor_wall = Instant::now();
+        self.reanchor_at(t, Instant::now());
+    }
+
+    fn reanchor_at(&mut self, t: f64, now: Instant) {
+        self.anchor_wall = now;
         self.anchor_sim = t;
     }
 
@@ -71,18 +75,27 @@ impl Pacer {
     /// Sleeps until sim time `t` is due if that is at least [`MIN_SLEEP`] away; re-anchors
     /// when more than [`MAX_LAG`] late.
     pub fn wait_for(&mut self, t: f64) {
+        if let Some(pause) = self.plan(t, Instant::now()) {
+            std::thread::sleep(pause);
+        }
+    }
+
+    /// The decision of [`Self::wait_for`] at wall time `now`, without the sleep: how long to
+    /// sleep, if at all. Sets [`Self::behind`] and re-anchors when more than [`MAX_LAG`] late.
+    fn plan(&mut self, t: f64, now: Instant) -> Option<Duration> {
         let Some(deadline) = self.deadline(t) else {
             self.behind = true;
-            return;
+            return None;
         };
-        let now = Instant::now();
         // Waking from a sleep always overshoots a little: late by a whole MIN_SLEEP is behind.
         self.behind = now > deadline + MIN_SLEEP;
         if deadline >= now + MIN_SLEEP {
-            std::thread::sleep(deadline - now);
-        } else if now > deadline + MAX_LAG {
-            self.reanchor(t);
+            return Some(deadline - now);
         }
+        if now > deadline + MAX_LAG {
+            self.reanchor_at(t, now);
+        }
+        None
     }
 
     /// True when the last [`Self::wait_for`] found its deadline past by more than
@@ -106,6 +119,56 @@ mod tests {
         assert!("inf".parse::<Speed>().is_err());
     }
 
+    /// A pacer anchored at wall time `start`, sim time 0.
+    fn at(speed: Speed, start: Instant) -> Pacer {
+        Pacer { speed, anchor_wall: start, anchor_sim: 0.0, behind: false }
+    }
+
+    fn ms(n: f64) -> Duration {
+        Duration::from_secs_f64(n * 1e-3)
+    }
+
+    #[test]
+    fn it_sleeps_until_the_deadline_only_when_min_sleep_ahead() {
+        let start = Instant::now();
+        let mut p = at(Speed::Factor(2.0), start);
+        // t = 10 ms at speed 2 is due 5 ms after the anchor.
+        assert_eq!(p.plan(0.010, start), Some(ms(5.0)));
+        assert_eq!(p.plan(0.010, start + ms(3.0)), Some(ms(2.0)), "exactly MIN_SLEEP ahead sleeps");
+        assert_eq!(p.plan(0.010, start + ms(3.5)), None, "less than MIN_SLEEP ahead runs on");
+        assert!(!p.behind());
+    }
+
+    #[test]
+    fn it_is_behind_only_when_late_by_more_than_min_sleep() {
+        let start = Instant::now();
+        let mut p = at(Speed::Factor(1.0), start);
+        assert_eq!(p.plan(0.010, start + ms(12.0)), None);
+        assert!(!p.behind(), "waking from the sleep is not being behind");
+        assert_eq!(p.plan(0.010, start + ms(12.5)), None);
+        assert!(p.behind());
+        assert_eq!(p.plan(0.020, start + ms(12.5)), Some(ms(7.5)));
+        assert!(!p.behind(), "back on schedule");
+        let mut m = Pacer::new(Speed::Max);
+        assert_eq!(m.plan(1.0, Instant::now()), None);
+        assert!(m.behind());
+        assert_eq!(m.deadline(5.0), None);
+    }
+
+    #[test]
+    fn a_long_stall_reanchors_instead_of_catching_up() {
+        let start = Instant::now();
+        let mut p = at(Speed::Factor(1.0), start);
+        // 50 ms late: catch up, the anchor stays.
+        assert_eq!(p.plan(0.001, start + ms(51.0)), None);
+        assert_eq!(p.deadline(0.011), Some(start + ms(11.0)));
+        // 149 ms late: re-anchor at t = 0.001, so t = 0.011 is due 10 ms later.
+        let now = start + ms(150.0);
+        assert_eq!(p.plan(0.001, now), None);
+        assert!(p.behind());
+        assert_eq!(p.deadline(0.011), Some(now + ms(10.0)));
+    }
+
     #[test]
     fn real_time_pacing_takes_the_simulated_time() {
         let mut p = Pacer::new(Speed::Factor(1.0));
@@ -116,32 +179,8 @@ mod tests {
         let wall = start.elapsed();
         // The last sleep may be skipped when less than MIN_SLEEP remains.
         assert!(wall >= Duration::from_millis(30) - MIN_SLEEP, "{wall:?}");
-        assert!(wall < Duration::from_millis(300), "{wall:?}");
-    }
-
-    #[test]
-    fn a_long_stall_reanchors_instead_of_catching_up() {
-        let mut p = Pacer::new(Speed::Factor(1.0));
-        std::thread::sleep(Duration::from_millis(150));
-        p.wait_for(0.001); // 149 ms late: re-anchor at t = 0.001
-        let d = p.deadline(0.011).unwrap();
-        let ahead = d.saturating_duration_since(Instant::now());
-        assert!(ahead > Duration::from_millis(5), "{ahead:?}");
-        assert_eq!(Pacer::new(Speed::Max).deadline(5.0), None);
-    }
-
-    #[test]
-    fn a_paced_loop_on_schedule_is_not_behind_and_max_always_is() {
-        let mut p = Pacer::new(Speed::Factor(1.0));
-        p.wait_for(0.010);
-        assert!(!p.behind());
-        p.wait_for(0.0105);
-        assert!(!p.behind(), "waking from the sleep is not being behind");
-        std::thread::sleep(Duration::from_millis(20));
-        p.wait_for(0.011);
-        assert!(p.behind());
-        let mut m = Pacer::new(Speed::Max);
-        m.wait_for(1.0);
-        assert!(m.behind());
+        // Generous: a loaded machine may wake the thread late; a pacer that overslept by a
+        // whole step each time would take over 60 ms, so the stricter checks are above.
+        assert!(wall < Duration::from_secs(1), "{wall:?}");
     }
 }
