@@ -96,12 +96,17 @@ impl NewScheme {
     #[inline]
     pub fn rho(&self, nu: &V3, w1: &V3, w2: &V3, e: &V3, chi: &V3) -> Rho {
         let f = gyroscopic(nu);
-        let rho1 = -self.lambda1.component_mul(&f.component_mul(nu));
-        let rho2 = -self.lambda2.component_mul(nu);
+        let (rho1, rho2) = self.rho12(nu, &f);
         let robust = self.k1.component_mul(e) + self.k2.component_mul(chi);
         let s = robust - (rho1 - w1).component_mul(&f) - (rho2 - w2);
         let rho3 = -self.lambda3.component_mul(&nu.component_mul(&s));
         Rho { rho1, rho2, rho3, s, kappa: -robust, f }
+    }
+
+    /// ρ1 = −Λ1 ⊙ f ⊙ ν2 and ρ2 = −Λ2 ⊙ ν2 of (35), functions of the rates alone (f = f(ν2)).
+    #[inline]
+    fn rho12(&self, nu: &V3, f: &V3) -> (V3, V3) {
+        (-self.lambda1.component_mul(&f.component_mul(nu)), -self.lambda2.component_mul(nu))
     }
 
     /// ∂ρ1/∂ν2 as a 3×3 Jacobian (own-axis entries −Λ1 f; off-diagonal from ρ1_i = −Λ1_i pqr).
@@ -227,11 +232,7 @@ impl RateLaw for NewScheme {
     fn initial_state(&self, input: &RateInput) -> RateState {
         let input = &self.limit(input);
         let mut st = RateState { nu_hat: input.rates, ..Default::default() };
-        let zero = V3::zeros();
-        let e = input.rates - input.command;
-        let r0 = self.rho(&input.rates, &zero, &zero, &e, &zero);
-        st.w1 = r0.rho1;
-        st.w2 = r0.rho2;
+        (st.w1, st.w2) = self.rho12(&input.rates, &gyroscopic(&input.rates));
         // With ŵ1 = ρ1 and ŵ2 = ρ2 the bracket S is K1 e + K2 χ (χ(0) = 0 since ν̂ = ν).
         let r = self.rho_at(&st, input);
         st.w3 = self.inertia_guess + r.rho3;
