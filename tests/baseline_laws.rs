@@ -63,15 +63,25 @@ fn close(a: f64, b: f64) -> bool {
     (a - b).abs() <= 1e-12 * (1.0 + b.abs())
 }
 
+/// The error ν − ν2d on `axis`.
+fn error(input: &RateInput, axis: usize) -> f64 {
+    input.rates[axis] - input.command[axis]
+}
+
+/// `got` equals `want(axis)` on every axis.
+fn assert_axes(what: &str, got: &V3, want: impl Fn(usize) -> f64) {
+    for k in 0..3 {
+        let w = want(k);
+        assert!(close(got[k], w), "{what} on axis {k}: {} against {w}", got[k]);
+    }
+}
+
 #[test]
 fn asmc_torque_is_the_formula_on_every_axis() {
     let law = asmc(AsmcLaw::Plestan);
     let state = RateState { gain: V3::new(0.5, 1.5, 2.5), ..Default::default() };
     let (tau, _) = law.evaluate(&state, &input());
-    for k in 0..3 {
-        let want = asmc_torque(&law, state.gain[k], &input(), k, sgn);
-        assert!(close(tau[k], want), "axis {k}: {} against {want}", tau[k]);
-    }
+    assert_axes("τ", &tau, |k| asmc_torque(&law, state.gain[k], &input(), k, sgn));
 }
 
 #[test]
@@ -81,10 +91,7 @@ fn asmc_boundary_layer_saturates_s_over_phi() {
     let state = RateState { gain: V3::new(0.5, 1.5, 2.5), ..Default::default() };
     // s = (0.3, -0.5, -0.2): inside the layer, beyond it below, inside below.
     let (tau, _) = law.evaluate(&state, &input());
-    for k in 0..3 {
-        let want = asmc_torque(&law, state.gain[k], &input(), k, |s| (s / phi).clamp(-1.0, 1.0));
-        assert!(close(tau[k], want), "axis {k}: {} against {want}", tau[k]);
-    }
+    assert_axes("τ", &tau, |k| asmc_torque(&law, state.gain[k], &input(), k, |s| (s / phi).clamp(-1.0, 1.0)));
 }
 
 #[test]
@@ -92,11 +99,10 @@ fn plestan_gain_law_grows_outside_the_band_shrinks_inside_and_holds_its_floor() 
     let law = asmc(AsmcLaw::Plestan);
     let state = RateState { gain: V3::new(0.5, 1.5, 2.5), ..Default::default() };
     let (_, rate) = law.evaluate(&state, &input());
-    for k in 0..3 {
-        let s: f64 = input().rates[k] - input().command[k];
-        let want = law.gamma[k] * s.abs() * sgn(s.abs() - law.eps[k]);
-        assert!(close(rate.gain[k], want), "axis {k}: {} against {want}", rate.gain[k]);
-    }
+    assert_axes("K̂'", &rate.gain, |k| {
+        let s = error(&input(), k).abs();
+        law.gamma[k] * s * sgn(s - law.eps[k])
+    });
     // Inside the band the gain shrinks at γ|s|; exactly on its edge it holds.
     let inside = RateInput { rates: V3::new(1e-4, 3e-4, 0.0), command: V3::zeros() };
     let (_, rate) = law.evaluate(&state, &inside);
@@ -115,10 +121,7 @@ fn huang_gain_law_grows_at_gamma_abs_s() {
     let law = asmc(AsmcLaw::Huang);
     let state = RateState { gain: V3::new(0.0, 1.5, 2.5), ..Default::default() };
     let (_, rate) = law.evaluate(&state, &input());
-    for k in 0..3 {
-        let s: f64 = input().rates[k] - input().command[k];
-        assert!(close(rate.gain[k], law.gamma[k] * s.abs()), "axis {k}: {}", rate.gain[k]);
-    }
+    assert_axes("K̂'", &rate.gain, |k| law.gamma[k] * error(&input(), k).abs());
 }
 
 fn bounded(law: AsmcLaw) -> Asmc {
@@ -132,10 +135,7 @@ fn bounded_asmc_takes_the_command_within_the_rate_box() {
     let state = RateState { gain: V3::new(0.5, 1.5, 2.5), ..Default::default() };
     let (tau, _) = law.evaluate(&state, &input());
     let clamped = RateInput { command: V3::new(0.1, -0.2, 0.3), ..input() };
-    for k in 0..3 {
-        let want = asmc_torque(&law, state.gain[k], &clamped, k, sgn);
-        assert!(close(tau[k], want), "axis {k}: {} against {want}", tau[k]);
-    }
+    assert_axes("τ", &tau, |k| asmc_torque(&law, state.gain[k], &clamped, k, sgn));
 }
 
 #[test]

@@ -124,16 +124,23 @@ pub fn counter(text: &str, key: &str) -> u64 {
 
 /// Rows of a CSV log with a header line; every field parsed as f64.
 pub fn read_csv(path: &Path) -> Vec<Vec<f64>> {
-    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    text.lines().skip(1).filter(|l| !l.is_empty()).map(|l| l.split(',').map(|f| f.parse().unwrap()).collect()).collect()
+    parse_rows(read_text(path).lines().skip(1).filter(|l| !l.is_empty()))
 }
 
 /// Rows of a CSV log written by a process that was killed: only lines that end in a newline
 /// count, since a killed writer may leave a torn last line.
 pub fn read_csv_complete_lines(path: &Path) -> Vec<Vec<f64>> {
-    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let complete = text.split_inclusive('\n').filter(|l| l.ends_with('\n'));
-    complete.skip(1).map(|l| l.trim_end().split(',').map(|f| f.parse().unwrap()).collect()).collect()
+    let text = read_text(path);
+    parse_rows(text.split_inclusive('\n').filter(|l| l.ends_with('\n')).skip(1).map(str::trim_end))
+}
+
+fn read_text(path: &Path) -> String {
+    std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// CSV rows, every field parsed as f64.
+fn parse_rows<'a>(lines: impl Iterator<Item = &'a str>) -> Vec<Vec<f64>> {
+    lines.map(|l| l.split(',').map(|f| f.parse().unwrap()).collect()).collect()
 }
 
 /// Sends SIGTERM.
